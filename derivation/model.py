@@ -1,0 +1,262 @@
+"""Physical parameters of a hub carrying chains of sequentially rotating bodies.
+
+These dataclasses are the one description of a model that every stage shares:
+the SymPy derivation evaluates at them, the NumPy reference and the generated
+kernels compute with them, the runtime builds them from scenario files.
+They are immutable; workspaces live elsewhere.
+
+Conventions (``shared/spec/scenario-format.md``): ``[AB]`` maps B components to
+A components; body ``i`` has frame ``S_i`` with origin at its hinge point, its
+zero-angle orientation relative to its parent is ``dcm_S0P = [S_i0 P]`` and it
+spins by ``theta_i`` about ``s_hat_S`` (components in ``S_i``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# Tolerances of the physical checks.  The data are user input in double
+# precision written with a handful of digits, so 1e-9 accepts any axis or DCM
+# typed to ten digits and rejects every genuinely wrong one.
+UNIT_TOL = 1e-9
+ORTHO_TOL = 1e-9
+SYM_TOL = 1e-9
+
+
+class ModelError(ValueError):
+    """Invalid physical data.  ``where`` names the offending field, e.g.
+    ``arm.body[2].s_hat_S``; ``source`` (a file name) is filled in by loaders."""
+
+    def __init__(self, where: str, message: str, source: str | None = None):
+        self.where = where
+        self.message = message
+        self.source = source
+        super().__init__(self._text())
+
+    def _text(self) -> str:
+        head = f"{self.source}: " if self.source else ""
+        return f"{head}{self.where}: {self.message}"
+
+    def with_source(self, source: str) -> "ModelError":
+        return ModelError(self.where, self.message, source)
+
+
+def _vec(value, where: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(where, f"expected 3 numbers, got {value!r}") from None
+    if arr.shape != (3,):
+        raise ModelError(where, f"expected 3 numbers, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(where, "contains a non-finite number")
+    arr.setflags(write=False)
+    return arr
+
+
+def _mat(value, where: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(where, f"expected a 3x3 matrix, got {value!r}") from None
+    if arr.shape != (3, 3):
+        raise ModelError(where, f"expected a 3x3 matrix, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(where, "contains a non-finite number")
+    arr.setflags(write=False)
+    return arr
+
+
+def _scalar(value, where: str) -> float:
+    if isinstance(value, bool):
+        raise ModelError(where, f"expected a number, got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(where, f"expected a number, got {value!r}") from None
+    if not np.isfinite(x):
+        raise ModelError(where, "is not finite")
+    return x
+
+
+def check_inertia(I: np.ndarray, where: str, definite: bool) -> None:
+    """Symmetric, positive (semi)definite, and obeying the triangle inequality
+    of principal moments (a physical body cannot violate it)."""
+    scale = max(1.0, float(np.max(np.abs(I))))
+    if np.max(np.abs(I - I.T)) > SYM_TOL * scale:
+        raise ModelError(where, "inertia is not symmetric")
+    eig = np.linalg.eigvalsh(0.5 * (I + I.T))
+    floor = -1e-12 * scale
+    if definite and eig[0] <= 1e-12 * scale:
+        raise ModelError(where, f"inertia is not positive definite (principal moments {eig})")
+    if eig[0] < floor:
+        raise ModelError(where, f"inertia is not positive semidefinite (principal moments {eig})")
+    if eig[2] > eig[0] + eig[1] + 1e-9 * scale:
+        raise ModelError(
+            where,
+            f"principal moments {eig} break the triangle inequality (no rigid body has them)",
+        )
+
+
+def check_unit_axis(s: np.ndarray, where: str) -> None:
+    norm = float(np.linalg.norm(s))
+    if norm == 0.0:
+        raise ModelError(where, "axis has zero length")
+    if abs(norm - 1.0) > UNIT_TOL:
+        raise ModelError(where, f"axis is not a unit vector (norm {norm:.12g})")
+
+
+def check_dcm(C: np.ndarray, where: str) -> None:
+    err = float(np.max(np.abs(C @ C.T - np.eye(3))))
+    if err > ORTHO_TOL:
+        raise ModelError(where, f"DCM is not orthonormal (max |C C^T - I| = {err:.3g})")
+    det = float(np.linalg.det(C))
+    if det < 0.0:
+        raise ModelError(where, "DCM is left-handed (determinant -1)")
+
+
+@dataclass(frozen=True)
+class Hub:
+    """Rigid hub: mass, inertia about its CoM Bc (B components), Bc from B."""
+
+    mass: float
+    I_Bc_B: np.ndarray
+    r_BcB_B: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self):
+        where = "hub"
+        object.__setattr__(self, "mass", _scalar(self.mass, f"{where}.mass"))
+        object.__setattr__(self, "I_Bc_B", _mat(self.I_Bc_B, f"{where}.I_Bc_B"))
+        object.__setattr__(self, "r_BcB_B", _vec(self.r_BcB_B, f"{where}.r_BcB_B"))
+        if self.mass <= 0.0:
+            raise ModelError(f"{where}.mass", f"must be > 0, got {self.mass}")
+        check_inertia(self.I_Bc_B, f"{where}.I_Bc_B", definite=True)
+
+
+@dataclass(frozen=True)
+class Body:
+    """One rigid body of a chain and the hinge that carries it.
+
+    Geometry and mass properties define the dynamics; the hinge fields
+    (initial state, spring-damper, motor torque, reference) are the inputs the
+    runtime evaluates into the hinge torque
+    ``u = u_motor - k (theta - theta_ref) - c (theta_dot - theta_dot_ref)``.
+    """
+
+    mass: float
+    I_Sc_S: np.ndarray
+    r_ScS_S: np.ndarray
+    r_SP_P: np.ndarray
+    s_hat_S: np.ndarray
+    dcm_S0P: np.ndarray = field(default_factory=lambda: np.eye(3))
+    theta: float = 0.0
+    theta_dot: float = 0.0
+    k: float = 0.0
+    c: float = 0.0
+    u_motor: float = 0.0
+    theta_ref: float = 0.0
+    theta_dot_ref: float = 0.0
+    locked: bool = False
+    where: str = "body"
+
+    def __post_init__(self):
+        w = self.where
+        for name in ("mass", "theta", "theta_dot", "k", "c", "u_motor", "theta_ref", "theta_dot_ref"):
+            object.__setattr__(self, name, _scalar(getattr(self, name), f"{w}.{name}"))
+        for name in ("r_ScS_S", "r_SP_P", "s_hat_S"):
+            object.__setattr__(self, name, _vec(getattr(self, name), f"{w}.{name}"))
+        for name in ("I_Sc_S", "dcm_S0P"):
+            object.__setattr__(self, name, _mat(getattr(self, name), f"{w}.{name}"))
+        if not isinstance(self.locked, bool):
+            raise ModelError(f"{w}.locked", f"expected true or false, got {self.locked!r}")
+        if self.mass < 0.0:
+            raise ModelError(f"{w}.mass", f"must be >= 0, got {self.mass}")
+        for name in ("k", "c"):
+            if getattr(self, name) < 0.0:
+                raise ModelError(f"{w}.{name}", f"must be >= 0, got {getattr(self, name)}")
+        check_inertia(self.I_Sc_S, f"{w}.I_Sc_S", definite=False)
+        check_unit_axis(self.s_hat_S, f"{w}.s_hat_S")
+        check_dcm(self.dcm_S0P, f"{w}.dcm_S0P")
+
+
+@dataclass(frozen=True)
+class Chain:
+    """An ordered chain of bodies 1..n; body 1's parent is the hub."""
+
+    name: str
+    bodies: tuple[Body, ...]
+
+    def __post_init__(self):
+        object.__setattr__(self, "bodies", tuple(self.bodies))
+        if not self.name or not isinstance(self.name, str):
+            raise ModelError("effector.name", "must be a non-empty string")
+        if len(self.bodies) == 0:
+            raise ModelError(f"{self.name}.body", "a chain needs at least one body")
+
+    @property
+    def n(self) -> int:
+        return len(self.bodies)
+
+
+@dataclass(frozen=True)
+class Model:
+    hub: Hub
+    chains: tuple[Chain, ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "chains", tuple(self.chains))
+        names = [c.name for c in self.chains]
+        for name in names:
+            if names.count(name) > 1:
+                raise ModelError(f"{name}.name", "effector names must be unique")
+        for chain in self.chains:
+            check_chain_regular(chain)
+
+    @property
+    def n_total(self) -> int:
+        return sum(c.n for c in self.chains)
+
+    @property
+    def offsets(self) -> tuple[int, ...]:
+        """Index of each chain's first DOF in the stacked theta, plus the total."""
+        out, k = [0], 0
+        for c in self.chains:
+            k += c.n
+            out.append(k)
+        return tuple(out)
+
+    @property
+    def dof_names(self) -> tuple[str, ...]:
+        return tuple(f"{c.name}.body[{i + 1}]" for c in self.chains for i in range(c.n))
+
+
+def check_chain_regular(chain: Chain) -> None:
+    """The effector mass matrix M_theta (Eq. 48) must be positive definite for
+    every configuration.  It is exactly when every free axis drives some mass
+    or inertia: the last body of the chain, counting from any hinge, must move
+    something.  A hinge whose outboard bodies are all massless and inertialess,
+    or whose axis passes through all outboard mass with zero inertia about it,
+    makes M_theta singular.  The check evaluates M_theta at the zero angles and
+    at one generic configuration, because a degeneracy that holds at every
+    configuration shows at both."""
+    from .reference import chain_kinematics, effector_mass_matrix  # local: reference imports model
+
+    free = [i for i, b in enumerate(chain.bodies) if not b.locked]
+    if not free:
+        return
+    rng = np.random.default_rng(12345)
+    for theta in (np.zeros(chain.n), rng.uniform(-np.pi, np.pi, chain.n)):
+        kin = chain_kinematics(chain, theta, np.zeros(chain.n), np.zeros(3))
+        M = effector_mass_matrix(kin)[np.ix_(free, free)]
+        scale = max(1e-300, float(np.max(np.abs(np.diag(M)))))
+        eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+        if eig[0] <= 1e-12 * scale:
+            j = int(np.argmin(np.abs(np.diag(M))))
+            body = chain.bodies[free[j]]
+            raise ModelError(
+                f"{body.where}",
+                "the effector mass matrix M_theta is singular: this hinge and the bodies "
+                "outboard of it carry no mass or inertia about its axis",
+            )
