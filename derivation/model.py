@@ -232,28 +232,57 @@ class Model:
         return tuple(f"{c.name}.body[{i + 1}]" for c in self.chains for i in range(c.n))
 
 
+def _chain_partials(chain: Chain, theta: np.ndarray):
+    """Partial velocities of every body's CoM and partial angular velocities
+    with respect to every hinge rate (Table 2, rows 7..6+N), hub held fixed,
+    in B components: V[j, a] and W[j, a] for body j, hinge a."""
+    n = chain.n
+    s = np.zeros((n, 3)); r_S = np.zeros((n, 3)); r_Sc = np.zeros((n, 3))
+    I = np.zeros((n, 3, 3)); m = np.zeros(n)
+    dcm_BP, r_P = np.eye(3), np.zeros(3)
+    for i, b in enumerate(chain.bodies):
+        r_S[i] = r_P + dcm_BP @ b.r_SP_P
+        ct, st = np.cos(theta[i]), np.sin(theta[i])
+        sx = np.array([[0, -b.s_hat_S[2], b.s_hat_S[1]], [b.s_hat_S[2], 0, -b.s_hat_S[0]],
+                       [-b.s_hat_S[1], b.s_hat_S[0], 0]])
+        dcm_SS0 = ct * np.eye(3) - st * sx + (1 - ct) * np.outer(b.s_hat_S, b.s_hat_S)
+        dcm_BS = dcm_BP @ (dcm_SS0 @ b.dcm_S0P).T
+        s[i] = dcm_BS @ b.s_hat_S
+        r_Sc[i] = r_S[i] + dcm_BS @ b.r_ScS_S
+        I[i] = dcm_BS @ b.I_Sc_S @ dcm_BS.T
+        m[i] = b.mass
+        dcm_BP, r_P = dcm_BS, r_S[i]
+    outboard = np.tril(np.ones((n, n)))  # [j, a] = 1 when body j is outboard of (or is) hinge a
+    V = np.cross(s[None, :, :], r_Sc[:, None, :] - r_S[None, :, :]) * outboard[:, :, None]
+    W = np.broadcast_to(s[None, :, :], (n, n, 3)) * outboard[:, :, None]
+    return m, I, V, W
+
+
+def effector_mass_matrix_fast(chain: Chain, theta) -> np.ndarray:
+    """M_theta (Eq. 48) assembled from the partial-velocity table, vectorized
+    (used for validation, where the literal triple sum would cost O(N^3))."""
+    m, I, V, W = _chain_partials(chain, np.asarray(theta, float))
+    return np.einsum("j,jax,jbx->ab", m, V, V) + np.einsum("jax,jxy,jby->ab", W, I, W)
+
+
 def check_chain_regular(chain: Chain) -> None:
     """The effector mass matrix M_theta (Eq. 48) must be positive definite for
     every configuration.  It is exactly when every free axis drives some mass
-    or inertia: the last body of the chain, counting from any hinge, must move
-    something.  A hinge whose outboard bodies are all massless and inertialess,
+    or inertia: a hinge whose outboard bodies are all massless and inertialess,
     or whose axis passes through all outboard mass with zero inertia about it,
     makes M_theta singular.  The check evaluates M_theta at the zero angles and
     at one generic configuration, because a degeneracy that holds at every
     configuration shows at both."""
-    from .reference import chain_kinematics, effector_mass_matrix  # local: reference imports model
-
     free = [i for i, b in enumerate(chain.bodies) if not b.locked]
     if not free:
         return
     rng = np.random.default_rng(12345)
     for theta in (np.zeros(chain.n), rng.uniform(-np.pi, np.pi, chain.n)):
-        kin = chain_kinematics(chain, theta, np.zeros(chain.n), np.zeros(3))
-        M = effector_mass_matrix(kin)[np.ix_(free, free)]
+        M = effector_mass_matrix_fast(chain, theta)[np.ix_(free, free)]
         scale = max(1e-300, float(np.max(np.abs(np.diag(M)))))
         eig = np.linalg.eigvalsh(0.5 * (M + M.T))
         if eig[0] <= 1e-12 * scale:
-            j = int(np.argmin(np.abs(np.diag(M))))
+            j = int(np.argmin(np.diag(M)))
             body = chain.bodies[free[j]]
             raise ModelError(
                 f"{body.where}",
