@@ -1,0 +1,246 @@
+"""The same model run through Basilisk's Spacecraft + SpinningBodyNDOFStateEffector.
+
+This is the independent implementation kanechain is checked against (tests) and
+timed against (benchmarks).  ``build_basilisk`` maps a ``derivation.model.Model``
+and the hub's initial state onto one Basilisk simulation; ``run_basilisk``
+integrates it with Basilisk's RK4 and reads the state history.
+
+Mapping notes (Basilisk 2.12.1):
+- One ``SpinningBodyNDOFStateEffector`` per chain; ``SpinningBody`` fields map
+  one to one (``I_Sc_S`` -> ``ISPntSc_S``, ``s_hat_S`` -> ``sHat_S`` ...).
+  Basilisk builds ``[B S] = [S0 P]^T [S0 S]`` with ``[S0 S]`` the principal
+  rotation by ``-theta`` about ``s_hat``, the spec's ``[S P] = [S S0][S0 P]``.
+- Basilisk takes the translational initial state of the system's CoM C
+  (``r_CN_NInit``, ``v_CN_NInit``), so the B state is converted here.
+- The effectors are added to the task before the spacecraft: an effector
+  reads its motor-torque and reference messages in its ``UpdateState``, and in
+  the other order the spacecraft's energy at t = 0 is computed with
+  theta_ref = 0 (the states are unaffected: measured identical to 1e-16).
+- Motor torques travel in one message per effector (at most 36 entries),
+  references in one message per body; both are stand-alone messages written
+  once, since kanechain's inputs are constant.
+- The states are read from the dynamics manager: the effector's output messages
+  are written before the integration of the step and so lag by one step.
+- Each effector gets explicit state names: Basilisk's default names come from a
+  process-wide counter that object destruction decrements, so two effectors
+  built while an older simulation is being freed could share a name.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from kanechain.derivation.model import Model
+from kanechain.derivation.reference import energy_momentum, mrp_to_dcm
+
+# Size of ArrayMotorTorqueMsgPayload.motorTorque (Basilisk's MAX_EFF_CNT).
+MAX_MOTOR_TORQUES = 36
+
+_names = itertools.count()
+
+
+@dataclass(frozen=True)
+class HubState:
+    """Initial state of the hub: point B's position and velocity, attitude, rate."""
+
+    r_BN_N: tuple = (0.0, 0.0, 0.0)
+    v_BN_N: tuple = (0.0, 0.0, 0.0)
+    sigma_BN: tuple = (0.0, 0.0, 0.0)
+    omega_BN_B: tuple = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Loads:
+    """Environment: point-mass gravity at N (mu, or None), constant hub torque
+    about B (B components) and force at B (N components)."""
+
+    mu: float | None = None
+    L_B: tuple = (0.0, 0.0, 0.0)
+    F_N: tuple = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class BasiliskSim:
+    """A built, initialized simulation and the handles needed to step and read it."""
+
+    sim: object
+    spacecraft: object
+    effectors: list
+    dt_ns: int
+    keep: list  # messages and effectors Python must keep alive while the sim runs
+
+    def state(self) -> np.ndarray:
+        """Current x = [r_BN_N, v_BN_N, sigma_BN, omega_BN_B, theta, theta_dot]."""
+        dm = self.spacecraft.dynManager
+        hub = self.spacecraft.hub
+        parts = [np.asarray(dm.getStateObject(name).getState(), float).ravel()
+                 for name in (hub.nameOfHubPosition, hub.nameOfHubVelocity,
+                              hub.nameOfHubSigma, hub.nameOfHubOmega)]
+        theta = [np.asarray(dm.getStateObject(e.getNameOfThetaState()).getState(), float).ravel()
+                 for e in self.effectors]
+        theta_dot = [np.asarray(dm.getStateObject(e.getNameOfThetaDotState()).getState(), float).ravel()
+                     for e in self.effectors]
+        return np.concatenate(parts + theta + theta_dot)
+
+    def advance(self, steps: int) -> None:
+        """Integrate ``steps`` more RK4 steps."""
+        stop = self.sim.TotalSim.CurrentNanos + steps * self.dt_ns
+        self.sim.ConfigureStopTime(stop)
+        self.sim.ExecuteSimulation()
+
+
+def _col(v) -> list:
+    return [[float(a)] for a in v]
+
+
+def _mat(m) -> list:
+    return [[float(a) for a in row] for row in np.asarray(m, float)]
+
+
+def _spinning_body(body, module):
+    sb = module.SpinningBody()
+    sb.setMass(body.mass)
+    sb.setISPntSc_S(_mat(body.I_Sc_S))
+    sb.setDCM_S0P(_mat(body.dcm_S0P))
+    sb.setR_ScS_S(_col(body.r_ScS_S))
+    sb.setR_SP_P(_col(body.r_SP_P))
+    sb.setSHat_S(_col(body.s_hat_S))
+    sb.setThetaInit(body.theta)
+    sb.setThetaDotInit(body.theta_dot)
+    sb.setK(body.k)
+    sb.setC(body.c)
+    return sb
+
+
+def initial_C_state(model: Model, hub: HubState) -> tuple[np.ndarray, np.ndarray]:
+    """r_CN_N, v_CN_N from B's state: r_C = r_B + [NB] c, v_C = v_B + [NB] cdot."""
+    theta = [b.theta for ch in model.chains for b in ch.bodies]
+    theta_dot = [b.theta_dot for ch in model.chains for b in ch.bodies]
+    em = energy_momentum(model, np.asarray(hub.omega_BN_B, float), theta, theta_dot)
+    NB = mrp_to_dcm(np.asarray(hub.sigma_BN, float)).T
+    r_C = np.asarray(hub.r_BN_N, float) + NB @ em.c_B
+    v_C = np.asarray(hub.v_BN_N, float) + NB @ em.cdot_B
+    return r_C, v_C
+
+
+def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Loads(),
+                   dt: float = 0.01) -> BasiliskSim:
+    """Spacecraft, one SpinningBodyNDOFStateEffector per chain, gravity, constant
+    hub loads, motor torques and references, in a task of period ``dt`` (RK4)."""
+    from Basilisk.architecture import messaging
+    from Basilisk.simulation import spacecraft, spinningBodyNDOFStateEffector as sbnd
+    from Basilisk.utilities import SimulationBaseClass
+
+    dt_ns = int(round(dt * 1e9))
+    if dt_ns <= 0 or abs(dt_ns - dt * 1e9) > 1e-6 * dt * 1e9:
+        raise ValueError(f"dt = {dt} s is not a whole number of nanoseconds (Basilisk's clock)")
+
+    sim = SimulationBaseClass.SimBaseClass()
+    sim.SetProgressBar(False)
+    proc = sim.CreateNewProcess("kc_process")
+    proc.addTask(sim.CreateNewTask("kc_task", dt_ns))
+
+    sc = spacecraft.Spacecraft()
+    sc.ModelTag = "kc_spacecraft"
+    sc.hub.mHub = model.hub.mass
+    sc.hub.IHubPntBc_B = _mat(model.hub.I_Bc_B)
+    sc.hub.r_BcB_B = _col(model.hub.r_BcB_B)
+    r_C, v_C = initial_C_state(model, hub)
+    sc.hub.r_CN_NInit = _col(r_C)
+    sc.hub.v_CN_NInit = _col(v_C)
+    sc.hub.sigma_BNInit = _col(hub.sigma_BN)
+    sc.hub.omega_BN_BInit = _col(hub.omega_BN_B)
+
+    keep, effectors = [], []
+    for chain in model.chains:
+        eff = sbnd.SpinningBodyNDOFStateEffector()
+        tag = f"kc{next(_names)}_{chain.name}"
+        eff.ModelTag = tag
+        eff.setNameOfThetaState(tag + "_theta")
+        eff.setNameOfThetaDotState(tag + "_thetaDot")
+        for body in chain.bodies:
+            sb = _spinning_body(body, sbnd)
+            eff.addSpinningBody(sb)
+            keep.append(sb)
+        u = [b.u_motor for b in chain.bodies]
+        if any(u):
+            if chain.n > MAX_MOTOR_TORQUES:
+                raise ValueError(f"{chain.name}: Basilisk's motor-torque message holds at most "
+                                 f"{MAX_MOTOR_TORQUES} torques, the chain has {chain.n} bodies")
+            payload = messaging.ArrayMotorTorqueMsgPayload()
+            payload.motorTorque = u + [0.0] * (MAX_MOTOR_TORQUES - len(u))
+            msg = messaging.ArrayMotorTorqueMsg().write(payload)
+            eff.motorTorqueInMsg.subscribeTo(msg)
+            keep.append(msg)
+        for i, body in enumerate(chain.bodies):
+            if body.theta_ref or body.theta_dot_ref:
+                payload = messaging.HingedRigidBodyMsgPayload()
+                payload.theta = body.theta_ref
+                payload.thetaDot = body.theta_dot_ref
+                msg = messaging.HingedRigidBodyMsg().write(payload)
+                eff.spinningBodyRefInMsgs[i].subscribeTo(msg)
+                keep.append(msg)
+        sc.addStateEffector(eff)
+        effectors.append(eff)
+        # before the spacecraft, so its t = 0 energy sees the references
+        sim.AddModelToTask("kc_task", eff)
+
+    if any(loads.L_B) or any(loads.F_N):
+        from Basilisk.simulation import extForceTorque
+        ext = extForceTorque.ExtForceTorque()
+        ext.ModelTag = "kc_loads"
+        ext.extTorquePntB_B = _col(loads.L_B)
+        ext.extForce_N = _col(loads.F_N)
+        sc.addDynamicEffector(ext)
+        sim.AddModelToTask("kc_task", ext)
+        keep.append(ext)
+
+    if loads.mu is not None:
+        from Basilisk.simulation import gravityEffector
+        body = gravityEffector.GravBodyData()
+        body.planetName = "central_body"
+        body.mu = float(loads.mu)
+        body.isCentralBody = True
+        sc.gravField.gravBodies = spacecraft.GravBodyVector([body])
+        keep.append(body)
+
+    sim.AddModelToTask("kc_task", sc)
+    sim.InitializeSimulation()
+    return BasiliskSim(sim, sc, effectors, dt_ns, keep)
+
+
+@dataclass
+class History:
+    t: np.ndarray          # (K,)
+    r_BN_N: np.ndarray     # (K, 3)
+    v_BN_N: np.ndarray
+    sigma_BN: np.ndarray
+    omega_BN_B: np.ndarray
+    theta: np.ndarray      # (K, n_total), chains in model order
+    theta_dot: np.ndarray
+
+    @classmethod
+    def from_states(cls, t, X, n_total: int) -> "History":
+        X = np.asarray(X, float)
+        n = n_total
+        return cls(np.asarray(t, float), X[:, 0:3], X[:, 3:6], X[:, 6:9], X[:, 9:12],
+                   X[:, 12:12 + n], X[:, 12 + n:12 + 2 * n])
+
+
+def run_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Loads(), *,
+                 dt: float, steps: int, output_every: int = 1) -> History:
+    """Integrate ``steps`` RK4 steps of ``dt``; record t = 0 and every
+    ``output_every`` steps (and the last step)."""
+    bsk = build_basilisk(model, hub, loads, dt)
+    t, X = [0.0], [bsk.state()]
+    done = 0
+    while done < steps:
+        k = min(output_every, steps - done)
+        bsk.advance(k)
+        done += k
+        t.append(bsk.sim.TotalSim.CurrentNanos * 1e-9)
+        X.append(bsk.state())
+    return History.from_states(t, X, model.n_total)

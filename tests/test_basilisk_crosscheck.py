@@ -1,0 +1,186 @@
+"""Basilisk cross-check: the same scenario through Basilisk's Spacecraft +
+SpinningBodyNDOFStateEffector and through an independent integrator, RK4 at
+the same step, must give the same states to round-off."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kanechain.derivation.model import Body, Chain, Hub, Model
+from kanechain.derivation.reference import accelerations, energy_momentum, mrp_rate, mrp_to_dcm, tilde
+
+from benchmarks.basilisk_model import HubState, Loads, run_basilisk
+
+
+# ---------------------------------------------------------------- random models
+
+def random_rotation(rng) -> np.ndarray:
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q @ np.diag(np.sign(np.diag(r)))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+def random_inertia(rng, scale: float) -> np.ndarray:
+    """Full tensor of a physical body: principal moments y+z, x+z, x+y of
+    positive second moments x, y, z (so the triangle inequality holds strictly),
+    in a random orientation."""
+    x, y, z = rng.uniform(0.2, 1.0, 3) * scale
+    R = random_rotation(rng)
+    return R @ np.diag([y + z, x + z, x + y]) @ R.T
+
+
+def random_unit(rng) -> np.ndarray:
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+def random_body(rng, where: str, massless: bool = False, inputs: bool = False) -> Body:
+    return Body(
+        mass=0.0 if massless else rng.uniform(5.0, 50.0),
+        I_Sc_S=np.zeros((3, 3)) if massless else random_inertia(rng, rng.uniform(2.0, 20.0)),
+        r_ScS_S=np.zeros(3) if massless else rng.uniform(-1.0, 1.0, 3),
+        r_SP_P=rng.uniform(-1.5, 1.5, 3),
+        s_hat_S=random_unit(rng),
+        dcm_S0P=random_rotation(rng),
+        theta=rng.uniform(-0.6, 0.6),
+        theta_dot=rng.uniform(-0.3, 0.3),
+        k=rng.uniform(0.0, 40.0),
+        c=rng.uniform(0.0, 5.0) if inputs else 0.0,
+        u_motor=rng.uniform(-2.0, 2.0) if inputs else 0.0,
+        theta_ref=rng.uniform(-0.3, 0.3) if inputs else 0.0,
+        theta_dot_ref=rng.uniform(-0.1, 0.1) if inputs else 0.0,
+        where=where,
+    )
+
+
+def random_model(seed: int, sizes, inputs: bool = False, massless_first: bool = False) -> Model:
+    rng = np.random.default_rng(seed)
+    hub = Hub(mass=rng.uniform(300.0, 1000.0), I_Bc_B=random_inertia(rng, rng.uniform(100.0, 400.0)),
+              r_BcB_B=rng.uniform(-0.5, 0.5, 3))
+    chains = []
+    for c, n in enumerate(sizes):
+        name = f"chain{c + 1}"
+        bodies = [random_body(rng, f"{name}.body[{i + 1}]",
+                              massless=massless_first and i == 0 and n > 1, inputs=inputs)
+                  for i in range(n)]
+        chains.append(Chain(name, tuple(bodies)))
+    return Model(hub, tuple(chains))
+
+
+def random_hub_state(seed: int, orbit: bool) -> HubState:
+    rng = np.random.default_rng(seed + 1000)
+    if orbit:
+        r = np.array([-4020338.690396649, 7490566.741852513, 5248299.211589362])
+        v = np.array([-5199.77710904224, -3436.681645356935, 1041.576797498721])
+    else:
+        r, v = rng.uniform(-10.0, 10.0, 3), rng.uniform(-1.0, 1.0, 3)
+    return HubState(r_BN_N=tuple(r), v_BN_N=tuple(v),
+                    sigma_BN=tuple(rng.uniform(-0.3, 0.3, 3)),
+                    omega_BN_B=tuple(rng.uniform(-0.1, 0.1, 3)))
+
+
+# ------------------------------------------------- independent Python RK4 oracle
+
+def hinge_torques(model: Model, theta, theta_dot) -> np.ndarray:
+    """u = u_motor - k (theta - theta_ref) - c (theta_dot - theta_dot_ref)."""
+    b = [body for ch in model.chains for body in ch.bodies]
+    return np.array([x.u_motor - x.k * (th - x.theta_ref) - x.c * (thd - x.theta_dot_ref)
+                     for x, th, thd in zip(b, theta, theta_dot)])
+
+
+def state_derivative(model: Model, loads: Loads, x: np.ndarray) -> np.ndarray:
+    n = model.n_total
+    r, v, sigma, omega = x[0:3], x[3:6], x[6:9], x[9:12]
+    theta, theta_dot = x[12:12 + n], x[12 + n:]
+    BN = mrp_to_dcm(sigma)
+    acc = accelerations(model, omega, theta, theta_dot, hinge_torques(model, theta, theta_dot),
+                        F_B=BN @ np.asarray(loads.F_N, float), L_B=np.asarray(loads.L_B, float))
+    rddot_N = BN.T @ acc.rddot_BN_B
+    if loads.mu is not None:
+        # uniform field: the acceleration at C, applied to every body alike
+        r_C = r + BN.T @ energy_momentum(model, omega, theta, theta_dot).c_B
+        rddot_N = rddot_N - loads.mu * r_C / np.linalg.norm(r_C) ** 3
+    return np.concatenate([v, rddot_N, mrp_rate(sigma, omega), acc.omegadot_BN_B,
+                           theta_dot, acc.theta_ddot])
+
+
+def python_rk4(model: Model, hub: HubState, loads: Loads, dt: float, steps: int) -> np.ndarray:
+    """Classic RK4 on the whole state, MRP shadow switch after each full step.
+    Returns the states at every step, (steps + 1, 12 + 2 n)."""
+    x = np.concatenate([hub.r_BN_N, hub.v_BN_N, hub.sigma_BN, hub.omega_BN_B,
+                        [b.theta for ch in model.chains for b in ch.bodies],
+                        [b.theta_dot for ch in model.chains for b in ch.bodies]]).astype(float)
+    out = [x.copy()]
+    f = lambda y: state_derivative(model, loads, y)
+    for _ in range(steps):
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        s2 = x[6:9] @ x[6:9]
+        if s2 > 1.0:
+            x[6:9] = -x[6:9] / s2
+        out.append(x.copy())
+    return np.array(out)
+
+
+def stacked(h) -> np.ndarray:
+    return np.hstack([h.r_BN_N, h.v_BN_N, h.sigma_BN, h.omega_BN_B, h.theta, h.theta_dot])
+
+
+def state_errors(X: np.ndarray, Y: np.ndarray, n: int) -> dict:
+    """Largest differences over the run: positions and velocities relative to
+    their largest magnitude, MRPs, rates and angles absolute."""
+    d = np.abs(X - Y)
+    rel = lambda sl: d[:, sl].max() / max(1.0, np.abs(X[:, sl]).max())
+    return {"r_BN_N": rel(slice(0, 3)), "v_BN_N": rel(slice(3, 6)),
+            "sigma_BN": d[:, 6:9].max(), "omega_BN_B": d[:, 9:12].max(),
+            "theta": d[:, 12:12 + n].max(), "theta_dot": d[:, 12 + n:].max()}
+
+
+# ------------------------------------ Basilisk against the Python RK4 oracle
+#
+# This proves the mapping onto Basilisk (frames, DCM conventions, hinge torque,
+# gravity at C, the effector/spacecraft ordering, reading the states) without
+# kanechain's compiled code.  Two evaluations of the same RK4 step that differ
+# only in the order of floating-point operations agree to a few ulps; over
+# 100 steps of these (non-chaotic, 1 s) runs the difference stays below 1e-14,
+# so 1e-12 leaves margin for amplification while catching any modelling
+# difference (measured: a transposed dcm_S0P gives 1.4, switching the MRPs
+# inside the RK4 stages instead of after the step 2e-3).
+ORACLE_TOL = 1e-12
+
+ORACLE_CASES = {
+    # one body, tumbling hub fast enough to switch the MRPs to the shadow set
+    "n1-shadow": dict(seed=11, sizes=(1,), inputs=False, massless_first=False,
+                      hub=HubState(r_BN_N=(1.0, -2.0, 0.5), v_BN_N=(0.1, 0.0, -0.2),
+                                   sigma_BN=(0.5, 0.6, 0.55), omega_BN_B=(1.2, 0.8, -1.0)),
+                      loads=Loads(), steps=100),
+    # two chains, a massless intermediate axis, motor torques, springs, dampers,
+    # references, hub torque and force, point-mass gravity in orbit
+    "2chains-inputs-gravity": dict(seed=12, sizes=(2, 3), inputs=True, massless_first=True,
+                                   hub=random_hub_state(12, orbit=True),
+                                   loads=Loads(mu=3.986004415e14, L_B=(0.3, -0.2, 0.1),
+                                               F_N=(1.0, 2.0, -1.0)),
+                                   steps=80),
+}
+
+
+@pytest.mark.parametrize("case", sorted(ORACLE_CASES))
+def test_basilisk_matches_python_rk4(case):
+    c = ORACLE_CASES[case]
+    model = random_model(c["seed"], c["sizes"], inputs=c["inputs"], massless_first=c["massless_first"])
+    dt = 0.01
+    X = python_rk4(model, c["hub"], c["loads"], dt, c["steps"])
+    Y = stacked(run_basilisk(model, c["hub"], c["loads"], dt=dt, steps=c["steps"]))
+    assert X.shape == Y.shape
+    # the run must actually move: a frozen or empty history would agree trivially
+    assert np.abs(X[-1, 12:] - X[0, 12:]).max() > 1e-2
+    if case == "n1-shadow":
+        # the switch sigma -> -sigma/|sigma|^2 near |sigma| = 1 flips the vector
+        jumps = np.linalg.norm(np.diff(X[:, 6:9], axis=0), axis=1)
+        assert np.any(jumps > 1.5), "the scenario is meant to cross |sigma| = 1"
+    err = state_errors(X, Y, model.n_total)
+    assert max(err.values()) <= ORACLE_TOL, err
