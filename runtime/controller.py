@@ -1,0 +1,117 @@
+"""Hub attitude controller: MRP proportional-derivative feedback to an inertial
+target (Schaub and Junkins, Analytical Mechanics of Space Systems, Sec. 8.4),
+
+    L_B = -K sigma_BR - P omega_BR,     omega_BR = omega_BN (the target is inertial),
+
+with gains given directly or from a settling time T and damping ratio xi of
+the linearized closed loop about the largest principal axis:
+P = 2 I_max / T, K = (P / xi)^2 / I_max.  I_max is the largest principal
+inertia about B of the undeflected spacecraft (every hinge at theta = 0).
+
+The compiled loop evaluates the same law (``integrator.c``); this module
+computes gains and gives the Python form for the reference integrator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .derivation.model import Model, ModelError, _scalar, _vec
+from .derivation.reference import chain_kinematics, tilde
+
+
+@dataclass(frozen=True)
+class MrpPD:
+    """Give either ``K`` and ``P`` or settling time ``T`` and damping ``xi``.
+    ``period`` > 0 samples the torque at t = 0, period, 2 period, ... and holds
+    it (zero-order hold); 0 evaluates it at every integrator stage."""
+
+    sigma_RN: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    K: float | None = None
+    P: float | None = None
+    T: float | None = None
+    xi: float | None = None
+    period: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "sigma_RN", _vec(self.sigma_RN, "sigma_RN"))
+        for key in ("K", "P", "T", "xi"):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, _scalar(getattr(self, key), key))
+        object.__setattr__(self, "period", _scalar(self.period, "period"))
+        direct = self.K is not None or self.P is not None
+        settling = self.T is not None or self.xi is not None
+        if direct and settling:
+            raise ModelError("T" if self.T is not None else "xi",
+                             "give the gains K and P, or T and xi, not both")
+        if direct:
+            for key in ("K", "P"):
+                if getattr(self, key) is None:
+                    raise ModelError(key, "K and P go together: this one is missing")
+                if getattr(self, key) < 0.0:
+                    raise ModelError(key, f"must be >= 0, got {getattr(self, key)}")
+        elif settling:
+            for key in ("T", "xi"):
+                if getattr(self, key) is None:
+                    raise ModelError(key, "T and xi go together: this one is missing")
+                if not getattr(self, key) > 0.0:
+                    raise ModelError(key, f"must be > 0, got {getattr(self, key)}")
+        else:
+            raise ModelError("K", "give the gains K and P, or settling time T and damping xi")
+        if self.period < 0.0:
+            raise ModelError("period", f"must be >= 0, got {self.period}")
+
+    def gains(self, model: Model) -> tuple[float, float]:
+        """(K, P), from T and xi when those were given."""
+        if self.K is not None:
+            return self.K, self.P
+        return gains_from_settling(largest_principal_inertia(model), self.T, self.xi)
+
+
+def gains_from_settling(I_max: float, T: float, xi: float) -> tuple[float, float]:
+    """P = 2 I_max / T, K = (P / xi)^2 / I_max."""
+    P = 2.0 * I_max / T
+    return (P / xi) ** 2 / I_max, P
+
+
+def inertia_about_B(model: Model) -> np.ndarray:
+    """Inertia of the whole undeflected spacecraft about point B, B components
+    (parallel-axis theorem on the hub and every body at theta = 0)."""
+    hub = model.hub
+    r = hub.r_BcB_B
+    I = hub.I_Bc_B - hub.mass * tilde(r) @ tilde(r)
+    for chain in model.chains:
+        kin = chain_kinematics(chain, np.zeros(chain.n), np.zeros(chain.n), np.zeros(3))
+        for i in range(chain.n):
+            I = I + kin.I[i] - kin.m[i] * tilde(kin.r_Sc[i]) @ tilde(kin.r_Sc[i])
+    return I
+
+
+def largest_principal_inertia(model: Model) -> float:
+    return float(np.linalg.eigvalsh(inertia_about_B(model))[-1])
+
+
+def mrp_shadow(s: np.ndarray) -> np.ndarray:
+    return -s / float(s @ s)
+
+
+def mrp_subtract(sigma_BN: np.ndarray, sigma_RN: np.ndarray) -> np.ndarray:
+    """sigma_BR from sigma_BN and sigma_RN, the short rotation (|sigma_BR| <= 1).
+    Near a 360 deg relative rotation the closed form's denominator vanishes;
+    the shadow set of sigma_BN describes the same attitude without that."""
+    b, r = np.asarray(sigma_BN, float), np.asarray(sigma_RN, float)
+    den = 1.0 + (r @ r) * (b @ b) + 2.0 * (r @ b)
+    if abs(den) < 0.1:
+        b = mrp_shadow(b)
+        den = 1.0 + (r @ r) * (b @ b) + 2.0 * (r @ b)
+    out = ((1.0 - r @ r) * b - (1.0 - b @ b) * r + 2.0 * np.cross(b, r)) / den
+    if out @ out > 1.0:
+        out = mrp_shadow(out)
+    return out
+
+
+def torque(sigma_BN, omega_BN_B, sigma_RN, K: float, P: float) -> np.ndarray:
+    """L_B = -K sigma_BR - P omega_BR."""
+    return -K * mrp_subtract(sigma_BN, sigma_RN) - P * np.asarray(omega_BN_B, float)

@@ -1,0 +1,305 @@
+"""Scenario file (TOML, ``shared/spec/scenario-format.md`` plus
+``docs/scenario-extensions.md``) to a ``Scenario``.
+
+A thin layer: it checks types and keys (an unknown key is an error) and hands
+the values to the dataclasses, which check the physics.  Every error is one
+``ModelError`` whose text names the file, the table and the key.
+
+Effector types other than ``spinning_bodies`` come from
+``kanechain.components``: a mapping ``EFFECTOR_TYPES`` from the type name to a
+function ``build(table: Table) -> Chain | (Chain, profiles)`` that reads its
+keys through the ``Table`` below (so it gets the same checks and messages),
+``profiles`` mapping DOF names to profiles.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from .controller import MrpPD
+from .derivation.model import Body, Chain, Hub, Model, ModelError
+from .errors import within
+from .orbit import Orbit
+from .profiles import KINDS as PROFILE_KINDS
+from .scenario import CenterOfMass, Gravity, HubState, Loads, PointB, Scenario, Simulation
+
+_MISSING = object()
+
+
+class Table:
+    """One TOML table with its dotted name; every read is type-checked and
+    ``finish()`` rejects the keys nobody read."""
+
+    def __init__(self, data, where: str):
+        if not isinstance(data, dict):
+            raise ModelError(where, f"expected a table, got {_kind(data)}")
+        self.data, self.where, self.read = data, where, set()
+
+    def key(self, key: str) -> str:
+        return f"{self.where}.{key}" if self.where else key
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def _get(self, key, default):
+        self.read.add(key)
+        if key in self.data:
+            return self.data[key]
+        if default is _MISSING:
+            raise ModelError(self.key(key), "missing required key")
+        return default
+
+    def number(self, key: str, default=_MISSING):
+        v = self._get(key, default)
+        if v is default and default is not _MISSING:
+            return v
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ModelError(self.key(key), f"expected a number, got {_kind(v)}")
+        return float(v)
+
+    def vector(self, key: str, default=_MISSING):
+        v = self._get(key, default)
+        if v is default and default is not _MISSING:
+            return v
+        if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
+            raise ModelError(self.key(key), f"expected an array of 3 numbers, got {_kind(v)}")
+        return np.array(v, float)
+
+    def matrix(self, key: str, default=_MISSING):
+        v = self._get(key, default)
+        if v is default and default is not _MISSING:
+            return v
+        if not (isinstance(v, list) and len(v) == 3 and all(
+                isinstance(row, list) and len(row) == 3 and all(_is_number(x) for x in row)
+                for row in v)):
+            raise ModelError(self.key(key), f"expected a 3x3 array of numbers, got {_kind(v)}")
+        return np.array(v, float)
+
+    def string(self, key: str, default=_MISSING):
+        v = self._get(key, default)
+        if v is default and default is not _MISSING:
+            return v
+        if not isinstance(v, str):
+            raise ModelError(self.key(key), f"expected a string, got {_kind(v)}")
+        return v
+
+    def boolean(self, key: str, default=_MISSING):
+        v = self._get(key, default)
+        if v is default and default is not _MISSING:
+            return v
+        if not isinstance(v, bool):
+            raise ModelError(self.key(key), f"expected true or false, got {_kind(v)}")
+        return v
+
+    def table(self, key: str, where: str | None = None) -> "Table | None":
+        """Sub-table, or None when absent."""
+        v = self._get(key, None)
+        return None if v is None else Table(v, where or self.key(key))
+
+    def tables(self, key: str) -> list[dict]:
+        """Array of tables (``[[key]]``), possibly empty."""
+        v = self._get(key, [])
+        if not (isinstance(v, list) and all(isinstance(x, dict) for x in v)):
+            raise ModelError(self.key(key), f"expected an array of tables [[{key}]], got {_kind(v)}")
+        return v
+
+    def finish(self) -> None:
+        unknown = [k for k in self.data if k not in self.read]
+        if unknown:
+            known = ", ".join(sorted(self.read))
+            raise ModelError(self.key(unknown[0]), f"unknown key (known here: {known})")
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _kind(v) -> str:
+    if isinstance(v, dict):
+        return "a table"
+    if isinstance(v, list):
+        return f"an array of {len(v)}" if len(v) != 1 else "an array of 1"
+    return f"{type(v).__name__} {v!r}"
+
+
+# -- file -> dataclasses -----------------------------------------------------
+
+def load(path) -> Scenario:
+    """Read and check a scenario file; every error names the file."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+        return from_dict(data)
+    except ModelError as err:
+        raise err.with_source(path.name) from None
+    except tomllib.TOMLDecodeError as err:
+        raise ModelError("(syntax)", f"not valid TOML: {err}", path.name) from None
+    except OSError as err:
+        raise ModelError("(file)", f"cannot read: {err.strerror}", str(path)) from None
+
+
+def from_dict(data: dict) -> Scenario:
+    top = Table(data, "")
+    name = top.string("name", "")
+    sim = top.table("simulation")
+    if sim is None:
+        raise ModelError("simulation", "missing required table")
+    simulation = _simulation(sim)
+    grav = top.table("gravity")
+    gravity = None
+    if grav is not None:
+        mu = grav.number("mu")
+        grav.finish()
+        with within("gravity"):
+            gravity = Gravity(mu)
+    hub_t = top.table("hub")
+    if hub_t is None:
+        raise ModelError("hub", "missing required table")
+    hub, hub_state, loads, controller = _hub(hub_t)
+    chains, profiles = [], {}
+    for k, eff in enumerate(top.tables("effector"), start=1):
+        chain, prof = _effector(eff, k)
+        chains.append(chain)
+        profiles.update(prof)
+    top.finish()
+    model = Model(hub, chains)
+    return Scenario(model=model, simulation=simulation, hub_state=hub_state, gravity=gravity,
+                    loads=loads, profiles=profiles, controller=controller, name=name)
+
+
+def _simulation(t: Table) -> Simulation:
+    kw = dict(duration=t.number("duration"), dt=t.number("dt"),
+              integrator=t.string("integrator", "rk4"), output_dt=t.number("output_dt", None),
+              rtol=t.number("rtol", None), atol=t.number("atol", None))
+    t.finish()
+    with within("simulation"):
+        return Simulation(**kw)
+
+
+def _hub(t: Table):
+    hub = Hub(mass=t.number("mass"), I_Bc_B=t.matrix("I_Bc_B"),
+              r_BcB_B=t.vector("r_BcB_B", np.zeros(3)))
+    given = [k for k in ("r_BN_N", "v_BN_N", "r_CN_N", "v_CN_N", "orbit") if t.has(k)]
+    kinds = {("r_BN_N", "v_BN_N"): "B", ("r_CN_N", "v_CN_N"): "C", ("orbit",): "orbit"}
+    chosen = [keys for keys in kinds if any(k in given for k in keys)]
+    if len(chosen) > 1:
+        raise ModelError(t.key(chosen[1][0]),
+                         "give one translational initial state (r_BN_N and v_BN_N, "
+                         "r_CN_N and v_CN_N, or [hub.orbit]), not several")
+    translation = None
+    if chosen:
+        keys = chosen[0]
+        for k in keys:
+            if k not in given:
+                other = keys[0] if k == keys[1] else keys[1]
+                raise ModelError(t.key(k), f"missing: {other} needs its partner {k}")
+        if keys == ("orbit",):
+            o = t.table("orbit")
+            with within(o.where):
+                translation = Orbit(a=o.number("a"), e=o.number("e", 0.0), i=o.number("i", 0.0),
+                                    raan=o.number("raan", 0.0), argp=o.number("argp", 0.0),
+                                    f=o.number("f", 0.0))
+            o.finish()
+        elif keys[0] == "r_BN_N":
+            translation = PointB(t.vector("r_BN_N"), t.vector("v_BN_N"))
+        else:
+            translation = CenterOfMass(t.vector("r_CN_N"), t.vector("v_CN_N"))
+    state = HubState(sigma_BN=t.vector("sigma_BN", np.zeros(3)),
+                     omega_BN_B=t.vector("omega_BN_B", np.zeros(3)), translation=translation)
+    loads = Loads(L_B=t.vector("L_B", np.zeros(3)), F_N=t.vector("F_N", np.zeros(3)))
+    ctrl = t.table("controller")
+    controller = None
+    if ctrl is not None:
+        kind = ctrl.string("type", "mrp_pd")
+        if kind != "mrp_pd":
+            raise ModelError(ctrl.key("type"), f"unknown controller type {kind!r} (known: mrp_pd)")
+        with within(ctrl.where):
+            controller = MrpPD(sigma_RN=ctrl.vector("sigma_RN", np.zeros(3)),
+                               K=ctrl.number("K", None), P=ctrl.number("P", None),
+                               T=ctrl.number("T", None), xi=ctrl.number("xi", None),
+                               period=ctrl.number("period", 0.0))
+        ctrl.finish()
+    t.finish()
+    return hub, state, loads, controller
+
+
+def _effector(data: dict, k: int):
+    where = f"effector[{k}]"
+    t = Table(data, where)
+    name = t.string("name")
+    if not name:
+        raise ModelError(t.key("name"), "must be a non-empty string")
+    t.where = name  # from here on the effector's tables are named after it
+    kind = t.string("type")
+    if kind == "spinning_bodies":
+        bodies, profiles = [], {}
+        rows = t.tables("body")
+        if not rows:
+            raise ModelError(f"{name}.body", "a chain needs at least one [[effector.body]]")
+        for i, row in enumerate(rows, start=1):
+            body, profile = _body(Table(row, f"{name}.body[{i}]"))
+            bodies.append(body)
+            if profile is not None:
+                profiles[body.where] = profile
+        t.finish()
+        return Chain(name, bodies), profiles
+    builders = _component_builders()
+    if kind not in builders:
+        known = ", ".join(["spinning_bodies", *sorted(builders)])
+        raise ModelError(t.key("type"), f"unknown effector type {kind!r} (known: {known})")
+    built = builders[kind](t)
+    t.finish()
+    chain, profiles = built if isinstance(built, tuple) else (built, {})
+    return chain, profiles
+
+
+def _component_builders() -> dict:
+    try:
+        from . import components
+    except ImportError:
+        return {}
+    return dict(getattr(components, "EFFECTOR_TYPES", {}))
+
+
+BODY_NUMBERS = ("theta", "theta_dot", "k", "c", "u_motor", "theta_ref", "theta_dot_ref")
+
+
+def _body(t: Table):
+    kw = dict(mass=t.number("mass"), I_Sc_S=t.matrix("I_Sc_S"), r_ScS_S=t.vector("r_ScS_S"),
+              r_SP_P=t.vector("r_SP_P"), s_hat_S=t.vector("s_hat_S"),
+              dcm_S0P=t.matrix("dcm_S0P", np.eye(3)), locked=t.boolean("locked", False))
+    for key in BODY_NUMBERS:
+        kw[key] = t.number(key, 0.0)
+    body = Body(where=t.where, **kw)
+    profile = None
+    p = t.table("profile")
+    if p is not None:
+        for key in ("theta_ref", "theta_dot_ref"):
+            if t.has(key):
+                raise ModelError(t.key(key), "give theta_ref/theta_dot_ref or a [profile], not both")
+        profile = profile_from_table(p)
+    t.finish()
+    return body, profile
+
+
+PROFILE_KEYS = {
+    "constant": ("theta_ref",),
+    "bang_bang": ("theta_final", "a", "theta_0", "t_start"),
+    "smoothed_bang_bang": ("theta_final", "a", "T_s", "theta_0", "t_start"),
+}
+PROFILE_OPTIONAL = {"theta_0": None, "t_start": 0.0, "theta_ref": 0.0}
+
+
+def profile_from_table(p: Table):
+    kind = p.string("type")
+    if kind not in PROFILE_KINDS:
+        raise ModelError(p.key("type"), f"unknown profile type {kind!r} "
+                                        f"(known: {', '.join(PROFILE_KINDS)})")
+    kw = {key: p.number(key, PROFILE_OPTIONAL.get(key, _MISSING)) for key in PROFILE_KEYS[kind]}
+    p.finish()
+    with within(p.where):
+        return PROFILE_KINDS[kind](**kw)

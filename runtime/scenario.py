@@ -1,0 +1,244 @@
+"""A scenario in Python: the dataclasses the scenario file mirrors.
+
+The physical model is ``derivation.model`` (Hub, Body, Chain, Model); this
+module adds what a run needs on top: simulation settings, gravity, the hub's
+initial attitude and translation, constant external loads, per-hinge
+reference profiles and the hub attitude controller.  ``loader.load`` builds a
+Scenario from a TOML file; code may build one directly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .controller import MrpPD
+from .derivation.model import Model, ModelError, _scalar, _vec
+from .errors import within
+from .orbit import Orbit
+from .profiles import KINDS as PROFILE_KINDS
+from .profiles import Constant, Profile, Segment
+
+INTEGRATORS = ("rk4", "dopri5")
+MULTIPLE_TOL = 1e-9  # output_dt / dt may differ from an integer by this, relative
+
+
+def steps_in(interval: float, dt: float) -> int | None:
+    """interval / dt when it is a whole number (to round-off), else None."""
+    q = interval / dt
+    n = round(q)
+    return n if n >= 1 and abs(q - n) <= MULTIPLE_TOL * max(1.0, q) else None
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """``duration`` need not be a multiple of ``dt`` (the last step is then
+    shorter).  ``rtol``/``atol`` belong to ``integrator = "dopri5"``, for which
+    ``dt`` is the first trial step."""
+
+    duration: float
+    dt: float
+    integrator: str = "rk4"
+    output_dt: float | None = None
+    rtol: float | None = None
+    atol: float | None = None
+
+    def __post_init__(self):
+        for key in ("duration", "dt"):
+            object.__setattr__(self, key, _scalar(getattr(self, key), key))
+            if not getattr(self, key) > 0.0:
+                raise ModelError(key, f"must be > 0, got {getattr(self, key)}")
+        if self.integrator not in INTEGRATORS:
+            raise ModelError("integrator", f"unknown integrator {self.integrator!r} "
+                                           f"(known: {', '.join(INTEGRATORS)})")
+        if self.output_dt is None:
+            object.__setattr__(self, "output_dt", self.dt)
+        object.__setattr__(self, "output_dt", _scalar(self.output_dt, "output_dt"))
+        if not self.output_dt > 0.0:
+            raise ModelError("output_dt", f"must be > 0, got {self.output_dt}")
+        if steps_in(self.output_dt, self.dt) is None:
+            raise ModelError("output_dt", f"{self.output_dt} is not a multiple of dt = {self.dt}")
+        for key in ("rtol", "atol"):
+            value = getattr(self, key)
+            if value is None:
+                continue
+            if self.integrator != "dopri5":
+                raise ModelError(key, "applies to integrator = \"dopri5\" only")
+            object.__setattr__(self, key, _scalar(value, key))
+            if not getattr(self, key) > 0.0:
+                raise ModelError(key, f"must be > 0, got {getattr(self, key)}")
+        if self.integrator == "dopri5":
+            if self.rtol is None:
+                object.__setattr__(self, "rtol", 1e-10)
+            if self.atol is None:
+                object.__setattr__(self, "atol", 1e-12)
+
+    @property
+    def output_stride(self) -> int:
+        """Fixed steps between recorded rows."""
+        return steps_in(self.output_dt, self.dt)
+
+    def output_times(self) -> np.ndarray:
+        """t = 0, every output_dt, and duration (the last row) when it is off that grid."""
+        k = int(math.floor(self.duration / self.output_dt * (1.0 + MULTIPLE_TOL)))
+        t = np.arange(k + 1) * self.output_dt
+        if self.duration - t[-1] > MULTIPLE_TOL * self.duration:
+            t = np.append(t, self.duration)
+        else:
+            t[-1] = min(t[-1], self.duration)
+        return t
+
+
+@dataclass(frozen=True)
+class Gravity:
+    """Point-mass central body at N, evaluated at the system center of mass C."""
+
+    mu: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "mu", _scalar(self.mu, "mu"))
+        if not self.mu > 0.0:
+            raise ModelError("mu", f"must be > 0, got {self.mu}")
+
+
+@dataclass(frozen=True)
+class PointB:
+    """Initial position and inertial velocity of the hub's point B."""
+
+    r_BN_N: np.ndarray
+    v_BN_N: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "r_BN_N", _vec(self.r_BN_N, "r_BN_N"))
+        object.__setattr__(self, "v_BN_N", _vec(self.v_BN_N, "v_BN_N"))
+
+
+@dataclass(frozen=True)
+class CenterOfMass:
+    """Initial position and inertial velocity of the system center of mass C."""
+
+    r_CN_N: np.ndarray
+    v_CN_N: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "r_CN_N", _vec(self.r_CN_N, "r_CN_N"))
+        object.__setattr__(self, "v_CN_N", _vec(self.v_CN_N, "v_CN_N"))
+
+
+Translation = PointB | CenterOfMass | Orbit
+
+
+@dataclass(frozen=True)
+class HubState:
+    """Initial hub attitude and rate, and translation (None: B at rest at N)."""
+
+    sigma_BN: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    omega_BN_B: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    translation: Translation | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "sigma_BN", _vec(self.sigma_BN, "sigma_BN"))
+        object.__setattr__(self, "omega_BN_B", _vec(self.omega_BN_B, "omega_BN_B"))
+
+
+@dataclass(frozen=True)
+class Loads:
+    """Constant external torque about B (B components) and force at B (N components)."""
+
+    L_B: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    F_N: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self):
+        object.__setattr__(self, "L_B", _vec(self.L_B, "L_B"))
+        object.__setattr__(self, "F_N", _vec(self.F_N, "F_N"))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything a run needs.  ``profiles`` maps a DOF name (``arm.body[2]``,
+    see ``Model.dof_names``) to the reference profile of that hinge; hinges
+    without one use the body's constant ``theta_ref``/``theta_dot_ref``."""
+
+    model: Model
+    simulation: Simulation
+    hub_state: HubState = field(default_factory=HubState)
+    gravity: Gravity | None = None
+    loads: Loads = field(default_factory=Loads)
+    profiles: dict = field(default_factory=dict)
+    controller: MrpPD | None = None
+    name: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "profiles", dict(self.profiles))
+        self._check_translation()
+        self._check_hinges()
+        if self.controller is not None and self.controller.period > 0.0:
+            if steps_in(self.controller.period, self.simulation.dt) is None:
+                raise ModelError("hub.controller.period",
+                                 f"{self.controller.period} is not a multiple of dt = {self.simulation.dt}")
+
+    def _check_translation(self):
+        tr = self.hub_state.translation
+        if isinstance(tr, Orbit) and self.gravity is None:
+            raise ModelError("hub.orbit", "orbital elements need a [gravity] table (mu)")
+        if self.gravity is not None and tr is None:
+            raise ModelError("hub", "with [gravity] the spacecraft needs an initial position "
+                                    "(r_BN_N and v_BN_N, r_CN_N and v_CN_N, or [hub.orbit])")
+        if isinstance(tr, CenterOfMass) and self.gravity is not None and not np.any(tr.r_CN_N):
+            raise ModelError("hub.r_CN_N", "the center of mass sits at the attracting body's center")
+
+    def _check_hinges(self):
+        names = self.model.dof_names
+        bodies = [b for ch in self.model.chains for b in ch.bodies]
+        for key, profile in self.profiles.items():
+            if key not in names:
+                raise ModelError(f"{key}.profile", f"no such hinge (hinges: {', '.join(names)})")
+            if not isinstance(profile, tuple(PROFILE_KINDS.values())):
+                raise ModelError(f"{key}.profile", f"not a profile: {profile!r}")
+        for name, body in zip(names, bodies):
+            prof = self.profiles.get(name)
+            if body.locked and body.theta_dot != 0.0:
+                raise ModelError(f"{name}.theta_dot", "a locked hinge starts (and stays) at rest")
+            if prof is not None:
+                if body.locked:
+                    raise ModelError(f"{name}.profile", "a locked hinge takes no reference profile")
+                if body.theta_ref != 0.0 or body.theta_dot_ref != 0.0:
+                    raise ModelError(f"{name}.profile",
+                                     "give a profile or theta_ref/theta_dot_ref, not both")
+                with within(f"{name}.profile"):
+                    prof.segments(body.theta)  # solves t_b: a travel too short fails here
+
+    # -- what the compiled loop and the checks need -------------------------
+
+    def bodies(self):
+        return [b for ch in self.model.chains for b in ch.bodies]
+
+    def reference_segments(self) -> list[list[Segment]]:
+        """Per DOF, theta_ref(t) as polynomial segments."""
+        out = []
+        for name, body in zip(self.model.dof_names, self.bodies()):
+            prof: Profile = self.profiles.get(name, Constant(body.theta_ref))
+            out.append(prof.segments(body.theta))
+        return out
+
+    def nonconservative(self) -> list[str]:
+        """Why E_orb, H_orb_N, E_rot, H_rot_N need not be constants of this motion
+        (empty when they are).  Locked hinges do no work and count as conservative."""
+        why = []
+        names = self.model.dof_names
+        free = [(n, b) for n, b in zip(names, self.bodies()) if not b.locked]
+        if any(b.c != 0.0 for _, b in free):
+            why.append("damping (c > 0)")
+        if any(b.u_motor != 0.0 for _, b in free):
+            why.append("motor torque (u_motor)")
+        moving = [n for n, b in free
+                  if b.theta_dot_ref != 0.0 or (n in self.profiles and self.profiles[n].moving())]
+        if moving:
+            why.append("moving references (" + ", ".join(moving) + ")")
+        if np.any(self.loads.L_B) or np.any(self.loads.F_N):
+            why.append("external loads (L_B, F_N)")
+        if self.controller is not None:
+            why.append("attitude controller torque")
+        return why
