@@ -19,8 +19,9 @@ Mapping notes (Basilisk 2.12.1):
 - Motor torques travel in one message per effector (at most 36 entries),
   references in one message per body; both are stand-alone messages written
   once, since kanechain's inputs are constant.
-- The states are read from the dynamics manager: the effector's output messages
-  are written before the integration of the step and so lag by one step.
+- The states are read from the dynamics manager, not from output messages, so
+  the history does not depend on when in the task a message is written (with
+  this task order the recorders happen to agree, measured to the bit).
 - Each effector gets explicit state names: Basilisk's default names come from a
   process-wide counter that object destruction decrements, so two effectors
   built while an older simulation is being freed could share a name.
