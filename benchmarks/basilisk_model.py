@@ -45,12 +45,15 @@ _names = itertools.count()
 
 @dataclass(frozen=True)
 class HubState:
-    """Initial state of the hub: point B's position and velocity, attitude, rate."""
+    """Initial state of the hub: point B's position and velocity, attitude,
+    rate; or, with ``r_CN_N``/``v_CN_N`` given, the system CoM's instead of B's."""
 
     r_BN_N: tuple = (0.0, 0.0, 0.0)
     v_BN_N: tuple = (0.0, 0.0, 0.0)
     sigma_BN: tuple = (0.0, 0.0, 0.0)
     omega_BN_B: tuple = (0.0, 0.0, 0.0)
+    r_CN_N: tuple | None = None
+    v_CN_N: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,8 @@ def _spinning_body(body, module):
 
 def initial_C_state(model: Model, hub: HubState) -> tuple[np.ndarray, np.ndarray]:
     """r_CN_N, v_CN_N from B's state: r_C = r_B + [NB] c, v_C = v_B + [NB] cdot."""
+    if hub.r_CN_N is not None:
+        return np.asarray(hub.r_CN_N, float), np.asarray(hub.v_CN_N, float)
     theta = [b.theta for ch in model.chains for b in ch.bodies]
     theta_dot = [b.theta_dot for ch in model.chains for b in ch.bodies]
     em = energy_momentum(model, np.asarray(hub.omega_BN_B, float), theta, theta_dot)
@@ -245,3 +250,35 @@ def run_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Loads(
         t.append(bsk.sim.TotalSim.CurrentNanos * 1e-9)
         X.append(bsk.state())
     return History.from_states(t, X, model.n_total)
+
+
+def from_scenario(scenario) -> tuple[Model, HubState, Loads]:
+    """The Basilisk inputs of a ``kanechain.scenario.Scenario``.  Refuses what
+    Basilisk's effector cannot take from constant messages: time-varying
+    reference profiles, the hub attitude controller, locked hinges."""
+    from kanechain.orbit import Orbit
+    from kanechain.scenario import CenterOfMass, PointB
+
+    if scenario.profiles:
+        raise ValueError("reference profiles have no Basilisk counterpart here")
+    if scenario.controller is not None:
+        raise ValueError("the hub attitude controller has no Basilisk counterpart here")
+    if any(b.locked for b in scenario.bodies()):
+        raise ValueError("locked hinges are not mapped onto Basilisk here")
+    hs = scenario.hub_state
+    common = dict(sigma_BN=tuple(hs.sigma_BN), omega_BN_B=tuple(hs.omega_BN_B))
+    tr = hs.translation
+    if tr is None:
+        hub = HubState(**common)
+    elif isinstance(tr, PointB):
+        hub = HubState(r_BN_N=tuple(tr.r_BN_N), v_BN_N=tuple(tr.v_BN_N), **common)
+    elif isinstance(tr, CenterOfMass):
+        hub = HubState(r_CN_N=tuple(tr.r_CN_N), v_CN_N=tuple(tr.v_CN_N), **common)
+    elif isinstance(tr, Orbit):
+        r, v = tr.state(scenario.gravity.mu)
+        hub = HubState(r_CN_N=tuple(r), v_CN_N=tuple(v), **common)
+    else:
+        raise ValueError(f"unknown translation {tr!r}")
+    loads = Loads(mu=None if scenario.gravity is None else scenario.gravity.mu,
+                  L_B=tuple(scenario.loads.L_B), F_N=tuple(scenario.loads.F_N))
+    return scenario.model, hub, loads
