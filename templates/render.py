@@ -1,0 +1,89 @@
+"""The generator behind ``make derive``: renders templates/*.jinja into generated/.
+
+    python -m templates.render OUTDIR
+
+Everything that varies between emitted files (names, layouts, signatures,
+baked-in numbers) is prepared here and in the small modules next to it; the
+templates hold the structure.  Output is deterministic: rerunning gives
+byte-identical files.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import jinja2
+
+from . import api, layout
+
+GENERATOR_VERSION = "kanechain-codegen 1"
+TEMPLATE_DIR = Path(__file__).resolve().parent
+CAPSULE_NAME = "kanechain.kc_api"
+HEADER = "kanechain_kernel.h"
+
+
+def environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def generic_kernel_data() -> dict:
+    """Context of the general kernel: any number of chains of any length, read from kc_model."""
+    return dict(
+        version=GENERATOR_VERSION,
+        prefix="kc_",
+        header=HEADER,
+        capsule_name=CAPSULE_NAME,
+        functions=api.FUNCTIONS,
+        api_table=api.API_TABLE,
+        hub_slots=layout.offsets(layout.HUB_SLOTS),
+        hub_doubles=layout.block_size(layout.HUB_SLOTS),
+        body_slots=layout.offsets(layout.BODY_SLOTS),
+        body_doubles=layout.block_size(layout.BODY_SLOTS),
+        spec=None,
+    )
+
+
+def outputs() -> dict[str, str]:
+    """File name in generated/ -> text."""
+    env = environment()
+    data = generic_kernel_data()
+    files = {
+        "kanechain_kernel.h": env.get_template("kanechain_kernel.h.jinja").render(data),
+        "kanechain_kernel.c": env.get_template("kanechain_kernel.c.jinja").render(
+            data, template_name="kanechain_kernel.c.jinja"),
+        "_kernels.pyx": env.get_template("_kernels.pyx.jinja").render(data),
+    }
+    return files
+
+
+def write(outdir: Path) -> list[Path]:
+    outdir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in sorted(outputs().items()):
+        path = outdir / name
+        # rewrite only what changed, so a rerun leaves timestamps (and rebuilds) alone
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+        written.append(path)
+    return written
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) != 2:
+        print("usage: python -m templates.render OUTDIR", file=sys.stderr)
+        return 2
+    for path in write(Path(argv[1])):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
