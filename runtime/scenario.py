@@ -200,7 +200,7 @@ class Scenario:
         for name, body in zip(names, bodies):
             prof = self.profiles.get(name)
             if body.locked and body.theta_dot != 0.0:
-                raise ModelError(f"{name}.theta_dot", "a locked hinge starts (and stays) at rest")
+                raise ModelError(f"{body.where}.theta_dot", "a locked hinge starts (and stays) at rest")
             if prof is not None:
                 if body.locked:
                     raise ModelError(f"{name}.profile", "a locked hinge takes no reference profile")
@@ -224,8 +224,9 @@ class Scenario:
         return out
 
     def nonconservative(self) -> list[str]:
-        """Why E_orb, H_orb_N, E_rot, H_rot_N need not be constants of this motion
-        (empty when they are).  Locked hinges do no work and count as conservative."""
+        """Why E_orb, H_orb_N, E_rot, H_rot_N need not all be constants of this
+        motion (empty when they are); ``affected`` tells which may drift.
+        Locked hinges do no work and count as conservative."""
         why = []
         names = self.model.dof_names
         free = [(n, b) for n, b in zip(names, self.bodies()) if not b.locked]
@@ -237,8 +238,35 @@ class Scenario:
                   if b.theta_dot_ref != 0.0 or (n in self.profiles and self.profiles[n].moving())]
         if moving:
             why.append("moving references (" + ", ".join(moving) + ")")
-        if np.any(self.loads.L_B) or np.any(self.loads.F_N):
-            why.append("external loads (L_B, F_N)")
+        if np.any(self.loads.L_B):
+            why.append("external torque (L_B)")
+        if np.any(self.loads.F_N):
+            why.append("external force (F_N)")
         if self.controller is not None:
             why.append("attitude controller torque")
         return why
+
+
+QUANTITIES = ("E_orb", "H_orb_N", "E_rot", "H_rot_N")
+
+# Internal hinge torques (damping, motors, moving references) do work but
+# exert no net force or torque on the system; gravity acts at C, so the
+# motion of C is a Kepler orbit whatever the bodies do.
+_AFFECTS = {
+    "damping": ("E_rot",),
+    "motor torque": ("E_rot",),
+    "moving references": ("E_rot",),
+    "external torque": ("E_rot", "H_rot_N"),
+    "attitude controller": ("E_rot", "H_rot_N"),
+    "external force": QUANTITIES,
+}
+
+
+def affected(reasons) -> set[str]:
+    """The quantities that the given ``nonconservative()`` reasons let drift."""
+    out = set()
+    for reason in reasons:
+        for head, qs in _AFFECTS.items():
+            if reason.startswith(head):
+                out.update(qs)
+    return out

@@ -1,0 +1,221 @@
+# cython: language_level=3, boundscheck=False, wraparound=False, initializedcheck=False
+"""Python handle on the compiled integration loop (integrator.c).
+
+The loop calls the generated kernel through the ``kc_api`` table that
+``kanechain.generated._kernels.api_capsule()`` exports and the ``kc_model``
+that a ``Kernel`` packs; this object keeps both and every array the loop reads
+or writes alive, and releases the GIL while it integrates.
+"""
+
+from cpython.pycapsule cimport PyCapsule_GetPointer
+from libc.stdint cimport uintptr_t
+
+import numpy as np
+
+cdef extern from "integrator.h" nogil:
+    ctypedef struct kc_model:
+        int n_total
+    ctypedef struct kc_api:
+        size_t (*workspace_doubles)(const kc_model *)
+        void (*kinematics)(const kc_model *, double *, const double *, const double *, const double *)
+        void (*mass_props)(const kc_model *, const double *, double *, double *, double *)
+    ctypedef struct kc_hinges:
+        const double *k
+        const double *c
+        const double *u_motor
+        const double *rate_bias
+        const int *seg_start
+        const double *seg_t0
+        const double *seg_coef
+    ctypedef struct kc_sim:
+        const kc_api *api
+        const kc_model *model
+        kc_hinges hinges
+        double mu
+        double L_B[3]
+        double F_N[3]
+        int controller
+        double K, P
+        double sigma_RN[3]
+        double ctrl_period
+        int method
+        double dt, duration
+        long n_steps
+        double last_h
+        long out_stride, ctrl_stride
+        double rtol, atol
+        long n_out
+        const double *t_out
+        double *out_t
+        double *out_x
+        double *out_aux
+        double *out_ref
+        double *scratch
+        double t
+        long step, rejected, next_row
+        double h
+        double failed_t
+    int KC_AUX_N
+    int KC_DONE, KC_MORE, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP
+    int kc_sim_nx(const kc_sim *s)
+    size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles)
+    int kc_sim_start(kc_sim *s, const double *x0)
+    int kc_sim_advance(kc_sim *s, long max_steps)
+    int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot)
+    void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref)
+
+AUX_N = KC_AUX_N
+DONE, MORE = KC_DONE, KC_MORE
+ERRORS = {
+    KC_ERR_FACTOR: "a mass matrix could not be factored (singular configuration)",
+    KC_ERR_NONFINITE: "the state became NaN or infinite (step too large for this model?)",
+    KC_ERR_STEP: "the adaptive step size fell below round-off",
+}
+
+
+def _arr(a, dtype):
+    """Contiguous copy with at least one element, so &a[0] is valid for n_total = 0."""
+    a = np.array(a, dtype=dtype)
+    if a.size == 0:
+        a = np.zeros(1, dtype=dtype)
+    return a
+
+
+cdef class Simulator:
+    cdef kc_sim s
+    cdef object _keep
+    cdef public object out_t, out_x, out_aux, out_ref
+    cdef double[::1] _scratch
+    cdef public int nx, n_total
+
+    def __cinit__(self, kernel, capsule, *, k, c, u_motor, rate_bias, seg_start, seg_t0,
+                  seg_coef, double mu, L_B, F_N, int controller, double K, double P, sigma_RN,
+                  double ctrl_period, int method, double dt, double duration, long n_steps,
+                  double last_h, long out_stride, long ctrl_stride, double rtol, double atol,
+                  t_out):
+        cdef const kc_api *api = <const kc_api *> PyCapsule_GetPointer(capsule, "kanechain.kc_api")
+        cdef uintptr_t ptr = <uintptr_t> kernel.model_ptr()
+        self.s.api = api
+        self.s.model = <const kc_model *> ptr
+        n = self.s.model.n_total
+        self.n_total = n
+        self.nx = kc_sim_nx(&self.s)
+        arrays = dict(k=_arr(k, float), c=_arr(c, float), u_motor=_arr(u_motor, float),
+                      rate_bias=_arr(rate_bias, float), seg_start=_arr(seg_start, np.intc),
+                      seg_t0=_arr(seg_t0, float), seg_coef=_arr(seg_coef, float),
+                      t_out=_arr(t_out, float))
+        for name in ("k", "c", "u_motor", "rate_bias"):
+            if arrays[name].size < max(n, 1):
+                raise ValueError(f"{name}: expected {n} entries")
+        self._keep = (kernel, capsule, arrays)
+        cdef double[::1] k_ = arrays["k"], c_ = arrays["c"], um = arrays["u_motor"]
+        cdef double[::1] rb = arrays["rate_bias"], st0 = arrays["seg_t0"]
+        cdef double[::1] sc = arrays["seg_coef"].reshape(-1), to = arrays["t_out"]
+        cdef int[::1] ss = arrays["seg_start"]
+        self.s.hinges.k = &k_[0]
+        self.s.hinges.c = &c_[0]
+        self.s.hinges.u_motor = &um[0]
+        self.s.hinges.rate_bias = &rb[0]
+        self.s.hinges.seg_start = &ss[0]
+        self.s.hinges.seg_t0 = &st0[0]
+        self.s.hinges.seg_coef = &sc[0]
+        self.s.mu = mu
+        for i in range(3):
+            self.s.L_B[i] = L_B[i]
+            self.s.F_N[i] = F_N[i]
+            self.s.sigma_RN[i] = sigma_RN[i]
+        self.s.controller = controller
+        self.s.K = K
+        self.s.P = P
+        self.s.ctrl_period = ctrl_period
+        self.s.method = method
+        self.s.dt = dt
+        self.s.duration = duration
+        self.s.n_steps = n_steps
+        self.s.last_h = last_h
+        self.s.out_stride = out_stride
+        self.s.ctrl_stride = ctrl_stride
+        self.s.rtol = rtol
+        self.s.atol = atol
+        K_rows = len(t_out)
+        self.s.n_out = K_rows
+        self.s.t_out = &to[0]
+        self.out_t = np.zeros(max(K_rows, 1))
+        self.out_x = np.zeros((max(K_rows, 1), self.nx))
+        self.out_aux = np.zeros((max(K_rows, 1), KC_AUX_N))
+        self.out_ref = np.zeros((max(K_rows, 1), max(2 * n, 1)))
+        cdef double[::1] ot = self.out_t
+        cdef double[:, ::1] ox = self.out_x, oa = self.out_aux, orf = self.out_ref
+        self.s.out_t = &ot[0]
+        self.s.out_x = &ox[0, 0]
+        self.s.out_aux = &oa[0, 0]
+        self.s.out_ref = &orf[0, 0]
+        self._scratch = np.zeros(kc_sim_scratch_doubles(self.s.model, api.workspace_doubles(self.s.model)))
+        self.s.scratch = &self._scratch[0]
+
+    def start(self, x0):
+        cdef double[::1] x = np.array(x0, dtype=float)
+        if x.shape[0] != self.nx:
+            raise ValueError(f"x0: expected {self.nx} numbers")
+        return kc_sim_start(&self.s, &x[0])
+
+    def advance(self, long max_steps=0):
+        """Integrate at most max_steps steps (0: to the end); DONE, MORE or an error code."""
+        cdef int rc
+        with nogil:
+            rc = kc_sim_advance(&self.s, max_steps)
+        return rc
+
+    def derivative(self, double t, x):
+        """xdot at (t, x) exactly as a stage of the loop computes it."""
+        cdef double[::1] xv = np.array(x, dtype=float)
+        out = np.zeros(self.nx)
+        cdef double[::1] o = out
+        if xv.shape[0] != self.nx:
+            raise ValueError(f"x: expected {self.nx} numbers")
+        rc = kc_sim_derivative(&self.s, t, &xv[0], &o[0])
+        if rc:
+            raise RuntimeError(ERRORS.get(rc, f"error {rc}"))
+        return out
+
+    def record(self, double t, x):
+        """(state row, aux row, reference row) of the trajectory at (t, x)."""
+        cdef double[::1] xv = np.array(x, dtype=float)
+        row = np.zeros(self.nx)
+        aux = np.zeros(KC_AUX_N)
+        ref = np.zeros(max(2 * self.n_total, 1))
+        cdef double[::1] r = row, a = aux, f = ref
+        kc_sim_record(&self.s, t, &xv[0], &r[0], &a[0], &f[0])
+        return row, aux, ref[:2 * self.n_total]
+
+    def mass_props(self, omega, theta, theta_dot):
+        """(m_sc, r_C/B, inertial velocity of C relative to B), B components."""
+        cdef double[::1] w = np.array(omega, dtype=float)
+        cdef double[::1] th = _arr(theta, float), thd = _arr(theta_dot, float)
+        c_B = np.zeros(3)
+        cdot_B = np.zeros(3)
+        cdef double[::1] cb = c_B, cd = cdot_B
+        cdef double m
+        self.s.api.kinematics(self.s.model, &self._scratch[0], &w[0], &th[0], &thd[0])
+        self.s.api.mass_props(self.s.model, &self._scratch[0], &m, &cb[0], &cd[0])
+        return m, c_B, cdot_B
+
+    @property
+    def t(self):
+        return self.s.t
+
+    @property
+    def steps(self):
+        return self.s.step
+
+    @property
+    def rejected(self):
+        return self.s.rejected
+
+    @property
+    def rows(self):
+        return self.s.next_row
+
+    @property
+    def failed_t(self):
+        return self.s.failed_t

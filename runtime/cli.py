@@ -1,0 +1,158 @@
+"""The ``kanechain`` command: run, verify and plot scenarios.
+
+Exit status: 0 success; 1 the integration failed or ``verify --tol`` found
+a drift above the tolerance; 2 bad input (one line naming file, table, key;
+nothing written).  Only what a command needs is imported: ``run`` loads no
+plotting or symbolic library.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+BAD_INPUT = 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="kanechain", description=(
+        "Integrate a hub carrying chains of spinning bodies (scenario files: "
+        "shared/spec/scenario-format.md, docs/scenario-extensions.md)."))
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="integrate a scenario and write its trajectory")
+    r.add_argument("scenario", help="scenario file (.toml)")
+    r.add_argument("-o", "--output", required=True, help="trajectory file to write (.npz)")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    v = sub.add_parser("verify", help="conservation drift of a scenario run or a trajectory")
+    v.add_argument("input", help="scenario file (.toml, run first) or trajectory (.npz)")
+    v.add_argument("--plot", metavar="FILE.png", help="write a conservation figure like Fig. B1")
+    v.add_argument("--tol", type=float, help="exit 1 when a quantity that should be constant "
+                                             "drifts (relative, max) more than this")
+    v.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    g = sub.add_parser("plot", help="figures of a trajectory")
+    g.add_argument("trajectory", help="trajectory file (.npz)")
+    g.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the PNG files")
+    return p
+
+
+class _Progress:
+    """A tqdm bar over simulated time, shown on a terminal once the run has
+    taken more than a second (so short runs print nothing)."""
+
+    def __init__(self, duration: float, enabled: bool):
+        self.duration, self.enabled, self.bar = duration, enabled, None
+
+    def __call__(self, t: float, steps: int, elapsed: float) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if elapsed < 1.0 or t >= self.duration:
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.duration, unit="s(sim)", unit_scale=True, leave=False,
+                            bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
+        self.bar.n = min(t, self.duration)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _simulate(path: str, quiet: bool):
+    from .integrate import run
+    from .loader import load
+
+    scenario = load(path)
+    progress = _Progress(scenario.simulation.duration, enabled=not quiet and sys.stderr.isatty())
+    try:
+        traj = run(scenario, progress=progress)
+    finally:
+        progress.close()
+    return scenario, traj
+
+
+def _summary(traj) -> str:
+    rate = traj.steps / traj.wall_time if traj.wall_time > 0 else float("inf")
+    rej = f", {traj.rejected} rejected" if traj.rejected else ""
+    return (f"{traj.steps} steps{rej} in {traj.wall_time:.4g} s wall time "
+            f"({rate:,.0f} steps/s), {len(traj.t)} rows, t = {traj.t[-1]:g} s")
+
+
+def cmd_run(args) -> int:
+    start = time.perf_counter()
+    _, traj = _simulate(args.scenario, args.quiet)
+    out = Path(args.output)
+    if not out.parent.is_dir():
+        from .derivation.model import ModelError
+
+        raise ModelError("-o", f"folder {str(out.parent)!r} does not exist", out.name)
+    traj.save(out)
+    if not args.quiet:
+        print(f"kanechain run: {_summary(traj)}")
+        print(f"wrote {out} (process total {time.perf_counter() - start:.3g} s)")
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from . import verify
+    from .trajectory import load as load_trajectory
+
+    if args.input.endswith(".npz"):
+        traj = load_trajectory(args.input)
+    else:
+        _, traj = _simulate(args.input, args.quiet)
+        print(f"kanechain verify: {_summary(traj)}")
+    ds = verify.drifts(traj)
+    print(verify.report(traj, ds))
+    warn = verify.warning(traj)
+    if warn:
+        print(warn, file=sys.stderr)
+    if args.plot:
+        verify.plot(traj, args.plot)
+        print(f"wrote {args.plot}")
+    if args.tol is not None:
+        bad = [d for d in ds if d.expected_constant and d.relative and d.max > args.tol]
+        if bad:
+            print("drift above --tol " + f"{args.tol:g}: " + ", ".join(
+                f"{d.quantity} {d.max:.3e}" for d in bad), file=sys.stderr)
+            return 1
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .plotting import all_figures
+    from .trajectory import load as load_trajectory
+
+    traj = load_trajectory(args.trajectory)
+    for path in all_figures(traj, args.output):
+        print(f"wrote {path}")
+    return 0
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    from .derivation.model import ModelError
+
+    try:
+        from .integrate import IntegrationError
+    except ImportError:  # the compiled loop is missing: only plot/verify of .npz work
+        IntegrationError = RuntimeError
+    try:
+        return {"run": cmd_run, "verify": cmd_verify, "plot": cmd_plot}[args.command](args)
+    except ModelError as err:
+        print(f"kanechain: {err}", file=sys.stderr)
+        return BAD_INPUT
+    except IntegrationError as err:
+        print(f"kanechain: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("kanechain: interrupted, nothing written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

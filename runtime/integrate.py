@@ -1,0 +1,152 @@
+"""Run a Scenario through the compiled loop (``integrator.c`` via
+``kanechain._integrate``) and collect the trajectory.
+
+Python only sets up: it packs the hinge inputs and reference profiles into
+flat arrays, converts the initial translation to point B, and then calls the
+loop once (or in chunks of about a tenth of a second when a progress callback
+wants to hear about it).  The loop records every row itself.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .derivation.reference import mrp_to_dcm
+from .orbit import Orbit
+from .profiles import pack
+from .scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
+from .trajectory import Trajectory
+
+RK4, DOPRI5 = 0, 1
+AUX = dict(r_CN_N=slice(0, 3), v_CN_N=slice(3, 6), E_orb=6, H_orb_N=slice(7, 10), E_rot=10,
+           H_rot_N=slice(11, 14), L_ctrl_B=slice(14, 17), sigma_BR=slice(17, 20), m_sc=20)
+
+
+class IntegrationError(RuntimeError):
+    """The integration could not go on (singular configuration, blow-up)."""
+
+
+@dataclass(frozen=True)
+class StepGrid:
+    """Fixed-step grid: n_steps steps of dt, the last one last_h long."""
+
+    n_steps: int
+    last_h: float
+
+
+def step_grid(duration: float, dt: float) -> StepGrid:
+    n = steps_in(duration, dt)
+    if n is not None:
+        return StepGrid(n, dt)
+    full = int(np.floor(duration / dt))
+    return StepGrid(full + 1, duration - full * dt)
+
+
+def initial_state(scenario: Scenario, mass_props) -> np.ndarray:
+    """x0 = [r_BN_N, v_BN_N, sigma_BN, omega_BN_B, theta, theta_dot].
+    ``mass_props(omega, theta, theta_dot) -> (m_sc, c_B, cdot_B)`` turns a
+    center-of-mass state into the state of B: r_BN = r_CN - [NB] c,
+    v_BN = v_CN - [NB] cdot (cdot the inertial velocity of C relative to B)."""
+    hs = scenario.hub_state
+    bodies = scenario.bodies()
+    theta = np.array([b.theta for b in bodies])
+    theta_dot = np.array([b.theta_dot for b in bodies])
+    tr = hs.translation
+    r, v = np.zeros(3), np.zeros(3)
+    if isinstance(tr, PointB):
+        r, v = tr.r_BN_N, tr.v_BN_N
+    elif isinstance(tr, (CenterOfMass, Orbit)):
+        r_CN, v_CN = ((tr.r_CN_N, tr.v_CN_N) if isinstance(tr, CenterOfMass)
+                      else tr.state(scenario.gravity.mu))
+        _, c_B, cdot_B = mass_props(hs.omega_BN_B, theta, theta_dot)
+        NB = mrp_to_dcm(hs.sigma_BN).T
+        r, v = r_CN - NB @ c_B, v_CN - NB @ cdot_B
+    return np.concatenate([r, v, hs.sigma_BN, hs.omega_BN_B, theta, theta_dot])
+
+
+def build(scenario: Scenario, solver: str = "recursive"):
+    """The compiled loop's Simulator for this scenario (not yet started)."""
+    from ._integrate import Simulator
+    from .generated._kernels import Kernel, api_capsule
+
+    sim = scenario.simulation
+    bodies = scenario.bodies()
+    seg_start, seg_t0, seg_coef = pack(scenario.reference_segments())
+    ctrl = scenario.controller
+    K, P = ctrl.gains(scenario.model) if ctrl else (0.0, 0.0)
+    grid = step_grid(sim.duration, sim.dt)
+    ctrl_stride = 0
+    if ctrl is not None and ctrl.period > 0.0:
+        ctrl_stride = steps_in(ctrl.period, sim.dt)
+    kernel = Kernel(scenario.model, solver=solver)
+    return Simulator(
+        kernel, api_capsule(),
+        k=[b.k for b in bodies], c=[b.c for b in bodies], u_motor=[b.u_motor for b in bodies],
+        rate_bias=[b.theta_dot_ref for b in bodies],
+        seg_start=seg_start, seg_t0=seg_t0, seg_coef=seg_coef,
+        mu=scenario.gravity.mu if scenario.gravity else 0.0,
+        L_B=scenario.loads.L_B, F_N=scenario.loads.F_N,
+        controller=1 if ctrl else 0, K=K, P=P,
+        sigma_RN=ctrl.sigma_RN if ctrl else np.zeros(3),
+        ctrl_period=ctrl.period if ctrl else 0.0,
+        method=DOPRI5 if sim.integrator == "dopri5" else RK4,
+        dt=sim.dt, duration=sim.duration, n_steps=grid.n_steps, last_h=grid.last_h,
+        out_stride=sim.output_stride, ctrl_stride=ctrl_stride,
+        rtol=sim.rtol or 0.0, atol=sim.atol or 0.0,
+        t_out=sim.output_times())
+
+
+def run(scenario: Scenario, progress=None, solver: str = "recursive") -> Trajectory:
+    """Integrate the scenario.  ``progress(t, steps, elapsed)`` is called
+    between chunks of about 0.1 s of computing when given."""
+    from ._integrate import DONE, ERRORS, MORE
+
+    sm = build(scenario, solver)
+    x0 = initial_state(scenario, sm.mass_props)
+    rc = sm.start(x0)
+    start = time.perf_counter()
+    if rc == 0:
+        if progress is None:
+            rc = sm.advance(0)
+        else:
+            chunk = 64
+            while True:
+                t0 = time.perf_counter()
+                rc = sm.advance(chunk)
+                lap = time.perf_counter() - t0
+                progress(sm.t, sm.steps, time.perf_counter() - start)
+                if rc != MORE:
+                    break
+                # aim at ~0.1 s per chunk
+                chunk = int(min(max(chunk * 0.1 / max(lap, 1e-6), 16), chunk * 8 + 16))
+    wall = time.perf_counter() - start
+    if rc != DONE:
+        raise IntegrationError(f"at t = {sm.failed_t:.9g} s: {ERRORS.get(rc, f'error {rc}')}")
+    return _trajectory(scenario, sm, wall)
+
+
+def _trajectory(scenario: Scenario, sm, wall: float) -> Trajectory:
+    K = sm.rows
+    n = scenario.model.n_total
+    x, aux, ref = sm.out_x[:K], sm.out_aux[:K], sm.out_ref[:K]
+    col = lambda key: np.ascontiguousarray(aux[:, AUX[key]])  # noqa: E731
+    ctrl = scenario.controller
+    return Trajectory(
+        t=sm.out_t[:K].copy(), r_BN_N=x[:, 0:3].copy(), v_BN_N=x[:, 3:6].copy(),
+        r_CN_N=col("r_CN_N"), v_CN_N=col("v_CN_N"), sigma_BN=x[:, 6:9].copy(),
+        omega_BN_B=x[:, 9:12].copy(), theta=x[:, 12:12 + n].copy(),
+        theta_dot=x[:, 12 + n:12 + 2 * n].copy(),
+        dof_names=np.array(scenario.model.dof_names, dtype=str).reshape(-1),
+        E_orb=col("E_orb"), H_orb_N=col("H_orb_N"), E_rot=col("E_rot"), H_rot_N=col("H_rot_N"),
+        name=scenario.name, m_sc=float(aux[0, AUX["m_sc"]]),
+        mu=scenario.gravity.mu if scenario.gravity else 0.0,
+        nonconservative=tuple(scenario.nonconservative()),
+        theta_ref=np.ascontiguousarray(ref[:, :n]), theta_dot_ref=np.ascontiguousarray(ref[:, n:2 * n]),
+        L_ctrl_B=col("L_ctrl_B"), sigma_BR=col("sigma_BR") if ctrl else None,
+        steps=int(sm.steps), rejected=int(sm.rejected), wall_time=wall)
+
+
+__all__ = ["run", "build", "initial_state", "step_grid", "IntegrationError", "MULTIPLE_TOL"]

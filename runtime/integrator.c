@@ -1,0 +1,403 @@
+/* kanechain runtime: the compiled integration loop (see integrator.h). */
+#include "integrator.h"
+
+#include <math.h>
+#include <string.h>
+
+/* state layout */
+#define X_R 0
+#define X_V 3
+#define X_SIGMA 6
+#define X_OMEGA 9
+#define X_THETA 12
+
+int kc_sim_nx(const kc_sim *s) { return 12 + 2 * s->model->n_total; }
+
+/* scratch: kernel workspace, hinge torques, state, stage state, 7 stage
+ * derivatives, the new state */
+static size_t ws_len(const kc_sim *s) { return s->api->workspace_doubles(s->model); }
+static double *scr_ws(kc_sim *s) { return s->scratch; }
+static double *scr_u(kc_sim *s) { return s->scratch + ws_len(s); }
+static double *scr_x(kc_sim *s) { return scr_u(s) + s->model->n_total; }
+static double *scr_xtmp(kc_sim *s) { return scr_x(s) + kc_sim_nx(s); }
+static double *scr_k(kc_sim *s, int i) { return scr_xtmp(s) + (size_t)(1 + i) * kc_sim_nx(s); }
+static double *scr_xnew(kc_sim *s) { return scr_k(s, 7); }
+
+size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles) {
+    size_t nx = 12 + 2 * (size_t)m->n_total;
+    return ws_doubles + (size_t)m->n_total + 10 * nx;
+}
+
+/* ---- small 3-vector algebra ------------------------------------------- */
+
+static void cross3(const double a[3], const double b[3], double out[3]) {
+    double o0 = a[1] * b[2] - a[2] * b[1];
+    double o1 = a[2] * b[0] - a[0] * b[2];
+    double o2 = a[0] * b[1] - a[1] * b[0];
+    out[0] = o0; out[1] = o1; out[2] = o2;
+}
+
+static double dot3(const double a[3], const double b[3]) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* [BN] from sigma_BN: I + (8 [s~]^2 - 4 (1 - s^2) [s~]) / (1 + s^2)^2, row-major */
+static void mrp_to_dcm(const double s[3], double C[9]) {
+    double s2 = dot3(s, s);
+    double d = 1.0 + s2;
+    double d2 = d * d;
+    double a = 1.0 - s2;
+    double st[9] = {0.0, -s[2], s[1], s[2], 0.0, -s[0], -s[1], s[0], 0.0};
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            double st2 = 0.0;
+            for (int k = 0; k < 3; ++k) st2 += st[3 * i + k] * st[3 * k + j];
+            C[3 * i + j] = (i == j ? 1.0 : 0.0) + (8.0 * st2 - 4.0 * a * st[3 * i + j]) / d2;
+        }
+}
+
+static void mat_vec(const double C[9], const double v[3], double out[3]) {
+    for (int i = 0; i < 3; ++i) out[i] = C[3 * i] * v[0] + C[3 * i + 1] * v[1] + C[3 * i + 2] * v[2];
+}
+
+static void mat_T_vec(const double C[9], const double v[3], double out[3]) {
+    for (int i = 0; i < 3; ++i) out[i] = C[i] * v[0] + C[3 + i] * v[1] + C[6 + i] * v[2];
+}
+
+/* sigma_dot = 1/4 [(1 - s^2) I + 2 [s~] + 2 s s^T] omega */
+static void mrp_rate(const double s[3], const double w[3], double out[3]) {
+    double s2 = dot3(s, s);
+    double sw = dot3(s, w);
+    double sxw[3];
+    cross3(s, w, sxw);
+    for (int i = 0; i < 3; ++i) out[i] = 0.25 * ((1.0 - s2) * w[i] + 2.0 * sxw[i] + 2.0 * s[i] * sw);
+}
+
+static void mrp_shadow(double s[3]) {
+    double s2 = dot3(s, s);
+    for (int i = 0; i < 3; ++i) s[i] = -s[i] / s2;
+}
+
+/* sigma_BR from sigma_BN, sigma_RN, the short rotation (controller.py: mrp_subtract) */
+static void mrp_subtract(const double sBN[3], const double sRN[3], double out[3]) {
+    double b[3] = {sBN[0], sBN[1], sBN[2]};
+    double r2 = dot3(sRN, sRN);
+    double den = 1.0 + r2 * dot3(b, b) + 2.0 * dot3(sRN, b);
+    if (fabs(den) < 0.1) { /* near a 360 deg relative rotation: same attitude, shadow set */
+        mrp_shadow(b);
+        den = 1.0 + r2 * dot3(b, b) + 2.0 * dot3(sRN, b);
+    }
+    double b2 = dot3(b, b);
+    double bxr[3];
+    cross3(b, sRN, bxr);
+    for (int i = 0; i < 3; ++i) out[i] = ((1.0 - r2) * b[i] - (1.0 - b2) * sRN[i] + 2.0 * bxr[i]) / den;
+    if (dot3(out, out) > 1.0) mrp_shadow(out);
+}
+
+/* ---- inputs evaluated at a stage ---------------------------------------- */
+
+void kc_reference(const kc_hinges *h, int i, double t, double *theta_ref, double *theta_dot_ref) {
+    int seg = h->seg_start[i];
+    for (int j = h->seg_start[i + 1] - 1; j > h->seg_start[i]; --j)
+        if (t >= h->seg_t0[j]) { seg = j; break; }
+    const double *c = h->seg_coef + (size_t)KC_PROFILE_COEFS * seg;
+    double tau = t - h->seg_t0[seg];
+    double p = c[KC_PROFILE_COEFS - 1], dp = 0.0;
+    for (int k = KC_PROFILE_COEFS - 2; k >= 0; --k) { /* Horner for p and p' together */
+        dp = dp * tau + p;
+        p = p * tau + c[k];
+    }
+    *theta_ref = p;
+    *theta_dot_ref = dp + h->rate_bias[i];
+}
+
+/* u_i = u_motor_i - k_i (theta_i - theta_ref_i(t)) - c_i (theta_dot_i - theta_dot_ref_i(t)) */
+static void hinge_torques(const kc_sim *s, double t, const double *theta, const double *theta_dot, double *u) {
+    const kc_hinges *h = &s->hinges;
+    for (int i = 0; i < s->model->n_total; ++i) {
+        double r, rd;
+        kc_reference(h, i, t, &r, &rd);
+        u[i] = h->u_motor[i] - h->k[i] * (theta[i] - r) - h->c[i] * (theta_dot[i] - rd);
+    }
+}
+
+/* L_B = -K sigma_BR - P omega_BR, omega_BR = omega_BN (inertial target) */
+static void control_torque(const kc_sim *s, const double sigma[3], const double omega[3], double L[3]) {
+    double sBR[3];
+    mrp_subtract(sigma, s->sigma_RN, sBR);
+    for (int i = 0; i < 3; ++i) L[i] = -s->K * sBR[i] - s->P * omega[i];
+}
+
+/* xdot at (t, x); the controller torque is the held one when ctrl_period > 0 */
+static int derivative(kc_sim *s, double t, const double *x, double *xdot) {
+    const kc_model *m = s->model;
+    const int n = m->n_total;
+    const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
+    const double *theta = x + X_THETA, *theta_dot = x + X_THETA + n;
+    double *ws = scr_ws(s), *u = scr_u(s);
+    double BN[9], F_B[3], L_B[3], g_N[3] = {0.0, 0.0, 0.0};
+    double rddot_B[3], rddot_N[3];
+
+    hinge_torques(s, t, theta, theta_dot, u);
+    s->api->kinematics(m, ws, omega, theta, theta_dot);
+    mrp_to_dcm(sigma, BN);
+    mat_vec(BN, s->F_N, F_B);
+    for (int i = 0; i < 3; ++i) L_B[i] = s->L_B[i];
+    if (s->controller) {
+        double Lc[3];
+        if (s->ctrl_period > 0.0) memcpy(Lc, s->L_hold, sizeof Lc);
+        else control_torque(s, sigma, omega, Lc);
+        for (int i = 0; i < 3; ++i) L_B[i] += Lc[i];
+    }
+    if (s->mu > 0.0) { /* point-mass gravity at C, a uniform field on every body */
+        double m_sc, c_B[3], cdot_B[3], c_N[3], r_CN[3];
+        s->api->mass_props(m, ws, &m_sc, c_B, cdot_B);
+        mat_T_vec(BN, c_B, c_N);
+        for (int i = 0; i < 3; ++i) r_CN[i] = x[X_R + i] + c_N[i];
+        double r = sqrt(dot3(r_CN, r_CN));
+        double f = -s->mu / (r * r * r);
+        for (int i = 0; i < 3; ++i) g_N[i] = f * r_CN[i];
+    }
+    if (s->api->dynamics(m, ws, F_B, L_B, u, rddot_B, xdot + X_OMEGA, xdot + X_THETA + n) != 0)
+        return KC_ERR_FACTOR;
+    mat_T_vec(BN, rddot_B, rddot_N);
+    for (int i = 0; i < 3; ++i) {
+        xdot[X_R + i] = x[X_V + i];
+        xdot[X_V + i] = rddot_N[i] + g_N[i];
+    }
+    mrp_rate(sigma, omega, xdot + X_SIGMA);
+    memcpy(xdot + X_THETA, theta_dot, sizeof(double) * (size_t)n);
+    return 0;
+}
+
+int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot) {
+    return derivative(s, t, x, xdot);
+}
+
+/* ---- recorded quantities ------------------------------------------------- */
+
+void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref) {
+    const kc_model *m = s->model;
+    const int n = m->n_total;
+    const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
+    const double *theta = x + X_THETA, *theta_dot = x + X_THETA + n;
+    double *ws = scr_ws(s);
+    double BN[9], m_sc, c_B[3], cdot_B[3], c_N[3], cdot_N[3], T_rot, H_B[3];
+
+    memcpy(x_row, x, sizeof(double) * (size_t)kc_sim_nx(s));
+    s->api->kinematics(m, ws, omega, theta, theta_dot);
+    s->api->mass_props(m, ws, &m_sc, c_B, cdot_B);
+    s->api->energy_momentum(m, ws, &T_rot, H_B);
+    mrp_to_dcm(sigma, BN);
+    mat_T_vec(BN, c_B, c_N);
+    mat_T_vec(BN, cdot_B, cdot_N);
+    double *r_CN = aux + KC_AUX_R_CN, *v_CN = aux + KC_AUX_V_CN;
+    for (int i = 0; i < 3; ++i) {
+        r_CN[i] = x[X_R + i] + c_N[i];
+        v_CN[i] = x[X_V + i] + cdot_N[i];
+    }
+    /* E_orb = 1/2 m |v_CN|^2 - mu m / |r_CN|,  H_orb = m r_CN x v_CN */
+    double E_orb = 0.5 * m_sc * dot3(v_CN, v_CN);
+    if (s->mu > 0.0) E_orb -= s->mu * m_sc / sqrt(dot3(r_CN, r_CN));
+    aux[KC_AUX_E_ORB] = E_orb;
+    cross3(r_CN, v_CN, aux + KC_AUX_H_ORB);
+    for (int i = 0; i < 3; ++i) aux[KC_AUX_H_ORB + i] *= m_sc;
+    /* E_rot = T_rot + sum 1/2 k (theta - theta_ref)^2,  H_rot in N components */
+    double V = 0.0;
+    for (int i = 0; i < n; ++i) {
+        double r, rd;
+        kc_reference(&s->hinges, i, t, &r, &rd);
+        ref[i] = r;
+        ref[n + i] = rd;
+        V += 0.5 * s->hinges.k[i] * (theta[i] - r) * (theta[i] - r);
+    }
+    aux[KC_AUX_E_ROT] = T_rot + V;
+    mat_T_vec(BN, H_B, aux + KC_AUX_H_ROT);
+    double Lc[3] = {0.0, 0.0, 0.0}, sBR[3] = {0.0, 0.0, 0.0};
+    if (s->controller) {
+        if (s->ctrl_period > 0.0) memcpy(Lc, s->L_hold, sizeof Lc);
+        else control_torque(s, sigma, omega, Lc);
+        mrp_subtract(sigma, s->sigma_RN, sBR);
+    }
+    memcpy(aux + KC_AUX_L_CTRL, Lc, sizeof Lc);
+    memcpy(aux + KC_AUX_SIGMA_BR, sBR, sizeof sBR);
+    aux[KC_AUX_M_SC] = m_sc;
+}
+
+static void record_row(kc_sim *s) {
+    long k = s->next_row;
+    int nx = kc_sim_nx(s);
+    s->out_t[k] = s->t;
+    kc_sim_record(s, s->t, s->x, s->out_x + (size_t)k * nx, s->out_aux + (size_t)k * KC_AUX_N,
+                  s->out_ref + (size_t)k * 2 * s->model->n_total);
+    s->next_row = k + 1;
+}
+
+/* ---- steps ---------------------------------------------------------------- */
+
+static int all_finite(const double *x, int nx) {
+    for (int i = 0; i < nx; ++i)
+        if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+/* after a full step only, as Basilisk does */
+static void switch_mrp(double *x) {
+    if (dot3(x + X_SIGMA, x + X_SIGMA) > 1.0) mrp_shadow(x + X_SIGMA);
+}
+
+static void sample_controller(kc_sim *s) {
+    if (s->controller && s->ctrl_period > 0.0)
+        control_torque(s, s->x + X_SIGMA, s->x + X_OMEGA, s->L_hold);
+}
+
+/* classic RK4 from (t, x) over h, into xnew */
+static int rk4_step(kc_sim *s, double t, double h, const double *x, double *xnew) {
+    int nx = kc_sim_nx(s), rc;
+    double *k1 = scr_k(s, 0), *k2 = scr_k(s, 1), *k3 = scr_k(s, 2), *k4 = scr_k(s, 3);
+    double *xt = scr_xtmp(s);
+    if ((rc = derivative(s, t, x, k1))) return rc;
+    for (int i = 0; i < nx; ++i) xt[i] = x[i] + 0.5 * h * k1[i];
+    if ((rc = derivative(s, t + 0.5 * h, xt, k2))) return rc;
+    for (int i = 0; i < nx; ++i) xt[i] = x[i] + 0.5 * h * k2[i];
+    if ((rc = derivative(s, t + 0.5 * h, xt, k3))) return rc;
+    for (int i = 0; i < nx; ++i) xt[i] = x[i] + h * k3[i];
+    if ((rc = derivative(s, t + h, xt, k4))) return rc;
+    for (int i = 0; i < nx; ++i) xnew[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    return 0;
+}
+
+static int advance_rk4(kc_sim *s, long max_steps) {
+    int nx = kc_sim_nx(s);
+    double *x = s->x, *xnew = scr_xnew(s);
+    long budget = max_steps;
+    while (s->step < s->n_steps) {
+        if (max_steps > 0 && budget-- == 0) return KC_MORE;
+        long j = s->step;
+        if (s->ctrl_stride > 0 && j % s->ctrl_stride == 0) sample_controller(s);
+        /* time from the step count, not accumulated, so rows sit on the grid */
+        double t = (double)j * s->dt;
+        double h = (j == s->n_steps - 1) ? s->last_h : s->dt;
+        int rc = rk4_step(s, t, h, x, xnew);
+        if (rc) { s->failed_t = t; return rc; }
+        if (!all_finite(xnew, nx)) { s->failed_t = t; return KC_ERR_NONFINITE; }
+        memcpy(x, xnew, sizeof(double) * (size_t)nx);
+        switch_mrp(x);
+        s->step = j + 1;
+        s->t = (s->step == s->n_steps) ? s->duration : (double)s->step * s->dt;
+        if (s->step % s->out_stride == 0 || s->step == s->n_steps) record_row(s);
+    }
+    return KC_DONE;
+}
+
+/* Dormand-Prince 5(4) tableau */
+static const double DP_C[7] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0};
+static const double DP_A[7][6] = {
+    {0},
+    {1.0 / 5},
+    {3.0 / 40, 9.0 / 40},
+    {44.0 / 45, -56.0 / 15, 32.0 / 9},
+    {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729},
+    {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656},
+    {35.0 / 384, 0.0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84},
+};
+/* fifth-order weights minus fourth-order weights */
+static const double DP_E[7] = {71.0 / 57600, 0.0, -71.0 / 16695, 71.0 / 1920, -17253.0 / 339200,
+                               22.0 / 525, -1.0 / 40};
+
+/* one trial step; returns the error norm in *err (<= 1: accept) */
+static int dopri5_step(kc_sim *s, double t, double h, double *err) {
+    int nx = kc_sim_nx(s), rc;
+    double *x = s->x, *xt = scr_xtmp(s), *xnew = scr_xnew(s);
+    if (!s->k1_valid) {
+        if ((rc = derivative(s, t, x, scr_k(s, 0)))) return rc;
+        s->k1_valid = 1;
+    }
+    for (int st = 1; st < 7; ++st) {
+        for (int i = 0; i < nx; ++i) {
+            double acc = 0.0;
+            for (int j = 0; j < st; ++j) acc += DP_A[st][j] * scr_k(s, j)[i];
+            xt[i] = x[i] + h * acc;
+        }
+        if (st == 6) memcpy(xnew, xt, sizeof(double) * (size_t)nx); /* FSAL: stage 7 is at x5 */
+        if ((rc = derivative(s, t + DP_C[st] * h, xt, scr_k(s, st)))) return rc;
+    }
+    double e = 0.0;
+    for (int i = 0; i < nx; ++i) {
+        double d = 0.0;
+        for (int j = 0; j < 7; ++j) d += DP_E[j] * scr_k(s, j)[i];
+        d *= h;
+        double scale = s->atol + s->rtol * fmax(fabs(x[i]), fabs(xnew[i]));
+        double q = fabs(d) / scale;
+        if (!(q <= e)) e = q; /* NaN-propagating max */
+    }
+    *err = e;
+    return 0;
+}
+
+static int advance_dopri5(kc_sim *s, long max_steps) {
+    int nx = kc_sim_nx(s);
+    long budget = max_steps;
+    while (s->next_row < s->n_out) {
+        if (max_steps > 0 && budget-- == 0) return KC_MORE;
+        double target = s->t_out[s->next_row];
+        int hold = s->controller && s->ctrl_period > 0.0;
+        if (hold && s->next_sample < target) target = s->next_sample;
+        double h = s->h, t = s->t;
+        int clipped = 0;
+        if (t + h >= target - 1e-12 * fabs(target) - 1e-300) { h = target - t; clipped = 1; }
+        if (!(h > 1e-14 * fmax(1.0, fabs(t)))) { s->failed_t = t; return KC_ERR_STEP; }
+        double err;
+        int rc = dopri5_step(s, t, h, &err);
+        if (rc) { s->failed_t = t; return rc; }
+        double fac = (err == 0.0) ? 5.0 : 0.9 * pow(err, -0.2);
+        if (!(err <= 1.0)) { /* reject (also when err is NaN) */
+            s->rejected++;
+            s->h = h * (isfinite(fac) ? fmax(0.2, fmin(1.0, fac)) : 0.2);
+            continue;
+        }
+        memcpy(s->x, scr_xnew(s), sizeof(double) * (size_t)nx);
+        memcpy(scr_k(s, 0), scr_k(s, 6), sizeof(double) * (size_t)nx); /* FSAL */
+        s->t = clipped ? target : t + h;
+        s->step++;
+        double h_next = h * fmin(5.0, fmax(0.2, fac));
+        s->h = clipped ? fmax(h_next, s->h) : h_next;
+        if (dot3(s->x + X_SIGMA, s->x + X_SIGMA) > 1.0) {
+            switch_mrp(s->x);
+            s->k1_valid = 0;
+        }
+        if (!all_finite(s->x, nx)) { s->failed_t = s->t; return KC_ERR_NONFINITE; }
+        if (hold && s->t >= s->next_sample) {
+            sample_controller(s);
+            s->k1_valid = 0;
+            long k = (long)floor(s->t / s->ctrl_period + 0.5) + 1;
+            s->next_sample = (double)k * s->ctrl_period;
+        }
+        if (s->t >= s->t_out[s->next_row]) record_row(s);
+    }
+    return KC_DONE;
+}
+
+int kc_sim_start(kc_sim *s, const double *x0) {
+    int nx = kc_sim_nx(s);
+    s->x = scr_x(s);
+    memcpy(s->x, x0, sizeof(double) * (size_t)nx);
+    switch_mrp(s->x);
+    s->t = 0.0;
+    s->step = 0;
+    s->rejected = 0;
+    s->next_row = 0;
+    s->h = s->dt;
+    s->k1_valid = 0;
+    s->failed_t = 0.0;
+    s->L_hold[0] = s->L_hold[1] = s->L_hold[2] = 0.0;
+    sample_controller(s);
+    s->next_sample = s->ctrl_period > 0.0 ? s->ctrl_period : 0.0;
+    if (!all_finite(s->x, nx)) return KC_ERR_NONFINITE;
+    record_row(s);
+    return 0;
+}
+
+int kc_sim_advance(kc_sim *s, long max_steps) {
+    return s->method == KC_DOPRI5 ? advance_dopri5(s, max_steps) : advance_rk4(s, max_steps);
+}

@@ -1,0 +1,109 @@
+/* kanechain runtime: the compiled integration loop.
+ *
+ * Integrates x = [r_BN_N, v_BN_N, sigma_BN, omega_BN_B, theta, theta_dot]
+ * with classic RK4 (fixed step) or Dormand-Prince 5(4) (adaptive), calling
+ * the generated kernel through its kc_api table (generated/kanechain_kernel.h).
+ * At every stage: hinge torques from the spring-damper and the reference
+ * profiles at the stage time, the hub controller torque, gravity at the
+ * system center of mass C, the external force rotated into B; then the
+ * kernel's accelerations.  MRPs switch to the shadow set after each full step.
+ * At the recorded times it writes the state and the conserved quantities.
+ */
+#ifndef KANECHAIN_INTEGRATOR_H
+#define KANECHAIN_INTEGRATOR_H
+
+#include <stddef.h>
+#include "kanechain_kernel.h"
+
+#define KC_RK4 0
+#define KC_DOPRI5 1
+
+/* status of kc_sim_advance */
+#define KC_DONE 0
+#define KC_MORE 1             /* step budget used up, call again */
+#define KC_ERR_FACTOR (-1)    /* the kernel could not factor a mass matrix */
+#define KC_ERR_NONFINITE (-2) /* the state became NaN or infinite */
+#define KC_ERR_STEP (-3)      /* dopri5: the step size fell below round-off */
+
+#define KC_PROFILE_COEFS 6    /* theta_ref = sum_k c_k (t - t0)^k, k = 0..5 */
+
+/* recorded quantities per row besides the state, in this order */
+#define KC_AUX_R_CN 0
+#define KC_AUX_V_CN 3
+#define KC_AUX_E_ORB 6
+#define KC_AUX_H_ORB 7
+#define KC_AUX_E_ROT 10
+#define KC_AUX_H_ROT 11
+#define KC_AUX_L_CTRL 14
+#define KC_AUX_SIGMA_BR 17
+#define KC_AUX_M_SC 20
+#define KC_AUX_N 21
+
+typedef struct kc_hinges {
+    const double *k, *c, *u_motor;  /* n_total each */
+    const double *rate_bias;        /* constant theta_dot_ref added to the profile's rate */
+    const int *seg_start;           /* n_total + 1: DOF i owns segments seg_start[i] .. seg_start[i+1]-1 */
+    const double *seg_t0;           /* start time of each segment */
+    const double *seg_coef;         /* KC_PROFILE_COEFS per segment, increasing powers */
+} kc_hinges;
+
+typedef struct kc_sim {
+    /* model and inputs (owned by the caller) */
+    const kc_api *api;
+    const kc_model *model;
+    kc_hinges hinges;
+    double mu;                      /* 0: no gravity */
+    double L_B[3];                  /* constant torque about B, B components */
+    double F_N[3];                  /* constant force at B, N components */
+    int controller;                 /* 0: none, 1: MRP PD */
+    double K, P, sigma_RN[3];
+    double ctrl_period;             /* 0: every stage; > 0: zero-order hold */
+
+    /* time grid */
+    int method;                     /* KC_RK4 or KC_DOPRI5 */
+    double dt, duration;
+    long n_steps;                   /* rk4: number of steps, the last one last_h long */
+    double last_h;
+    long out_stride;                /* rk4: steps between rows */
+    long ctrl_stride;               /* rk4: steps between controller samples (0: every stage) */
+    double rtol, atol;              /* dopri5 */
+
+    /* recorded rows (owned by the caller) */
+    long n_out;
+    const double *t_out;            /* the recorded times (dopri5 lands on them) */
+    double *out_t;                  /* n_out */
+    double *out_x;                  /* n_out x nx */
+    double *out_aux;                /* n_out x KC_AUX_N */
+    double *out_ref;                /* n_out x 2 n_total: theta_ref, then theta_dot_ref */
+
+    /* scratch (owned by the caller, kc_sim_scratch_doubles long) */
+    double *scratch;
+
+    /* progress (set by kc_sim_start, advanced by kc_sim_advance) */
+    double t;
+    double *x;                      /* nx, inside scratch */
+    long step;                      /* steps taken (accepted) */
+    long rejected;
+    long next_row;
+    double h;                       /* dopri5: proposed step */
+    double next_sample;             /* dopri5 with hold: time of the next controller sample */
+    int k1_valid;                   /* dopri5: FSAL derivative at (t, x) is current */
+    double L_hold[3];
+    double failed_t;                /* time of a failure */
+} kc_sim;
+
+int kc_sim_nx(const kc_sim *s);
+size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles);
+/* x0 copied in; records row 0. Returns 0 or an error status. */
+int kc_sim_start(kc_sim *s, const double *x0);
+/* advance by at most max_steps steps (<= 0: no limit) */
+int kc_sim_advance(kc_sim *s, long max_steps);
+/* state derivative at (t, x) with the controller as the loop would apply it;
+ * for tests of the stage computation */
+int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot);
+/* the recorded quantities at (t, x) */
+void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref);
+/* reference theta_ref, theta_dot_ref of DOF i at time t */
+void kc_reference(const kc_hinges *h, int i, double t, double *theta_ref, double *theta_dot_ref);
+
+#endif

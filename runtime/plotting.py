@@ -1,0 +1,129 @@
+"""Figures of a trajectory (matplotlib, imported only by ``plot`` and
+``verify --plot``): hinge angles and rates (like the paper's Figs. 9, 12),
+hub attitude and rate (Figs. 10, 13) and conservation (Fig. B1)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .trajectory import Trajectory
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path) -> None:
+    """Atomic like the trajectory: render to a temporary name, then rename."""
+    import os
+    import tempfile
+
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".",
+                               prefix=f".{path.stem}.", suffix=path.suffix or ".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _title(traj: Trajectory, what: str) -> str:
+    return f"{traj.name}: {what}" if traj.name else what
+
+
+def conservation_figure(traj: Trajectory, path) -> None:
+    from .verify import drift
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    panels = [("H_orb_N", "orbital angular momentum", axes[0, 0]),
+              ("E_orb", "orbital energy", axes[0, 1]),
+              ("H_rot_N", "rotational angular momentum about C", axes[1, 0]),
+              ("E_rot", "rotational energy (incl. springs)", axes[1, 1])]
+    for key, label, ax in panels:
+        x = np.asarray(getattr(traj, key), float)
+        d = drift(traj, key)
+        scale = abs(d.initial) if d.relative else 1.0
+        unit = "" if d.relative else (" [N m s]" if key.startswith("H") else " [J]")
+        if x.ndim == 2:
+            for i, comp in enumerate("xyz"):
+                ax.plot(traj.t, (x[:, i] - x[0, i]) / scale, label=f"{comp} (N frame)")
+            ax.legend(loc="best", fontsize=8)
+        else:
+            ax.plot(traj.t, (x - x[0]) / scale, color="C0")
+        kind = "relative difference" if d.relative else "difference"
+        ax.set_title(label, fontsize=10)
+        ax.set_ylabel(f"{kind}{unit}")
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+        ax.grid(True, alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+    note = " (not conservative: " + "; ".join(traj.nonconservative) + ")" if traj.nonconservative else ""
+    fig.suptitle(_title(traj, "conservation, change from t = 0") + note, fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+
+
+def hinges_figure(traj: Trajectory, path) -> None:
+    plt = _pyplot()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    for i, name in enumerate(traj.dof_names):
+        line, = a1.plot(traj.t, np.degrees(traj.theta[:, i]), label=str(name))
+        a2.plot(traj.t, np.degrees(traj.theta_dot[:, i]), color=line.get_color(), label=str(name))
+        if traj.theta_ref is not None and np.any(traj.theta_ref[:, i] != traj.theta_ref[0, i]):
+            a1.plot(traj.t, np.degrees(traj.theta_ref[:, i]), "--", color=line.get_color(), lw=0.8)
+            a2.plot(traj.t, np.degrees(traj.theta_dot_ref[:, i]), "--", color=line.get_color(), lw=0.8)
+    a1.set_ylabel("hinge angle theta [deg]")
+    a2.set_ylabel("hinge rate theta_dot [deg/s]")
+    a2.set_xlabel("time [s]")
+    for ax in (a1, a2):
+        ax.grid(True, alpha=0.3)
+    if traj.n_total:
+        a1.legend(loc="best", fontsize=8, ncol=2 if traj.n_total > 6 else 1)
+    ref = " (dashed: references)" if traj.theta_ref is not None else ""
+    fig.suptitle(_title(traj, "hinge angles and rates" + ref), fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+
+
+def hub_figure(traj: Trajectory, path) -> None:
+    plt = _pyplot()
+    error = traj.sigma_BR is not None
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    sig = traj.sigma_BR if error else traj.sigma_BN
+    for i in range(3):
+        a1.plot(traj.t, sig[:, i], label=f"sigma_{i + 1}")
+        a2.plot(traj.t, traj.omega_BN_B[:, i], label=f"omega_{i + 1} (B frame)")
+    a1.set_ylabel("attitude error sigma_BR (MRP)" if error else "hub attitude sigma_BN (MRP)")
+    a2.set_ylabel("hub rate omega_BN_B [rad/s]")
+    a2.set_xlabel("time [s]")
+    for ax in (a1, a2):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    fig.suptitle(_title(traj, "hub attitude error and rate" if error else "hub attitude and rate"),
+                 fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+
+
+def all_figures(traj: Trajectory, folder) -> list[Path]:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    out = [folder / "hinges.png", folder / "hub.png", folder / "conservation.png"]
+    hinges_figure(traj, out[0])
+    hub_figure(traj, out[1])
+    conservation_figure(traj, out[2])
+    return out

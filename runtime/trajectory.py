@@ -1,0 +1,128 @@
+"""Trajectory files (``.npz``, spec "Trajectory file" plus the added keys of
+``docs/scenario-extensions.md``), written atomically: a temporary file in
+the target's folder, renamed over the target only when complete."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from .derivation.model import ModelError
+
+FORMAT = 1
+
+# spec keys: name -> number of columns per row (None: 1-D over rows; "n": n_total)
+SPEC_KEYS = {
+    "t": None, "r_BN_N": 3, "v_BN_N": 3, "r_CN_N": 3, "v_CN_N": 3, "sigma_BN": 3,
+    "omega_BN_B": 3, "theta": "n", "theta_dot": "n", "E_orb": None, "H_orb_N": 3,
+    "E_rot": None, "H_rot_N": 3,
+}
+
+
+@dataclass
+class Trajectory:
+    t: np.ndarray
+    r_BN_N: np.ndarray
+    v_BN_N: np.ndarray
+    r_CN_N: np.ndarray
+    v_CN_N: np.ndarray
+    sigma_BN: np.ndarray
+    omega_BN_B: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    dof_names: np.ndarray
+    E_orb: np.ndarray
+    H_orb_N: np.ndarray
+    E_rot: np.ndarray
+    H_rot_N: np.ndarray
+    # added keys (docs/scenario-extensions.md)
+    name: str = ""
+    m_sc: float = 0.0
+    mu: float = 0.0
+    nonconservative: tuple = ()
+    theta_ref: np.ndarray | None = None
+    theta_dot_ref: np.ndarray | None = None
+    L_ctrl_B: np.ndarray | None = None
+    sigma_BR: np.ndarray | None = None
+    steps: int = 0
+    rejected: int = 0
+    wall_time: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def n_total(self) -> int:
+        return self.theta.shape[1]
+
+    def save(self, path) -> None:
+        """Write the .npz atomically (nothing is left behind on failure)."""
+        path = Path(path)
+        arrays = {k: getattr(self, k) for k in SPEC_KEYS}
+        arrays["dof_names"] = np.asarray(self.dof_names, dtype=str).reshape(-1)
+        arrays.update(format=np.int64(FORMAT), name=np.str_(self.name), m_sc=np.float64(self.m_sc),
+                      mu=np.float64(self.mu),
+                      nonconservative=np.asarray(list(self.nonconservative), dtype=str).reshape(-1),
+                      steps=np.int64(self.steps), rejected=np.int64(self.rejected),
+                      wall_time=np.float64(self.wall_time))
+        for key in ("theta_ref", "theta_dot_ref", "L_ctrl_B", "sigma_BR"):
+            if getattr(self, key) is not None:
+                arrays[key] = getattr(self, key)
+        arrays.update(self.extra)
+        folder = path.parent if str(path.parent) else Path(".")
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            raise
+
+
+def load(path) -> Trajectory:
+    """Read a trajectory file; a missing or malformed spec key is a ModelError
+    naming the file and the key."""
+    path = Path(path)
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as err:
+        raise ModelError("(file)", f"not a trajectory file: {err}", path.name) from None
+    with data:
+        keys = set(data.files)
+        for k in list(SPEC_KEYS) + ["dof_names"]:
+            if k not in keys:
+                raise ModelError(k, "missing from the trajectory file", path.name)
+        K = data["t"].shape[0]
+        n = data["dof_names"].shape[0]
+        out = {}
+        for k, cols in SPEC_KEYS.items():
+            a = np.asarray(data[k], float)
+            want = (K,) if cols is None else (K, n if cols == "n" else cols)
+            if a.shape != want:
+                raise ModelError(k, f"expected shape {want}, got {a.shape}", path.name)
+            out[k] = a
+        out["dof_names"] = data["dof_names"]
+        known = {f.name for f in fields(Trajectory)}
+        for k in keys - set(out):
+            if k == "format":
+                continue
+            v = data[k]
+            if k in known and k != "extra":
+                if k in ("name",):
+                    v = str(v)
+                elif k in ("m_sc", "mu", "wall_time"):
+                    v = float(v)
+                elif k in ("steps", "rejected"):
+                    v = int(v)
+                elif k == "nonconservative":
+                    v = tuple(str(s) for s in v)
+                out[k] = v
+            else:
+                out.setdefault("extra", {})[k] = v
+        return Trajectory(**out)
