@@ -11,14 +11,19 @@ Mapping notes (Basilisk 2.12.1):
   Basilisk builds ``[B S] = [S0 P]^T [S0 S]`` with ``[S0 S]`` the principal
   rotation by ``-theta`` about ``s_hat``, the spec's ``[S P] = [S S0][S0 P]``.
 - Basilisk takes the translational initial state of the system's CoM C
-  (``r_CN_NInit``, ``v_CN_NInit``), so the B state is converted here.
+  (``r_CN_NInit``, ``v_CN_NInit``).  Given B's state, it is converted to C's
+  for those fields and then written into the hub's states after
+  initialization, so B starts exactly where it was asked to.
 - The effectors are added to the task before the spacecraft: an effector
   reads its motor-torque and reference messages in its ``UpdateState``, and in
   the other order the spacecraft's energy at t = 0 is computed with
   theta_ref = 0 (the states are unaffected: measured identical to 1e-16).
-- Motor torques travel in one message per effector (at most 36 entries),
-  references in one message per body; both are stand-alone messages written
-  once, since kanechain's inputs are constant.
+- Motor torques and lock flags travel in one message per effector (at most 36
+  entries), references in one message per body; all are stand-alone messages
+  written once, since kanechain's inputs are constant.  Basilisk locks an axis
+  by zeroing its rate state at every evaluation and dropping the hinge's
+  couplings from M_theta and its rows of A*, B*, C*, which for a hinge at rest
+  is kanechain's theta_ddot = 0 with the reduced solve.
 - The states are read from the dynamics manager, not from output messages, so
   the history does not depend on when in the task a message is written (with
   this task order the recorders happen to agree, measured to the bit).
@@ -181,6 +186,16 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
             msg = messaging.ArrayMotorTorqueMsg().write(payload)
             eff.motorTorqueInMsg.subscribeTo(msg)
             keep.append(msg)
+        locked = [int(b.locked) for b in chain.bodies]
+        if any(locked):
+            if chain.n > MAX_MOTOR_TORQUES:
+                raise ValueError(f"{chain.name}: Basilisk's lock message holds at most "
+                                 f"{MAX_MOTOR_TORQUES} flags, the chain has {chain.n} bodies")
+            payload = messaging.ArrayEffectorLockMsgPayload()
+            payload.effectorLockFlag = locked + [0] * (MAX_MOTOR_TORQUES - len(locked))
+            msg = messaging.ArrayEffectorLockMsg().write(payload)
+            eff.motorLockInMsg.subscribeTo(msg)
+            keep.append(msg)
         for i, body in enumerate(chain.bodies):
             if body.theta_ref or body.theta_dot_ref:
                 payload = messaging.HingedRigidBodyMsgPayload()
@@ -215,6 +230,12 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
 
     sim.AddModelToTask("kc_task", sc)
     sim.InitializeSimulation()
+    if hub.r_CN_N is None:
+        # B's state exactly as given, not rebuilt from C's by Basilisk (which
+        # would change r_BN_N by round-off of |r_CN_N|)
+        dm = sc.dynManager
+        dm.getStateObject(sc.hub.nameOfHubPosition).setState(_col(hub.r_BN_N))
+        dm.getStateObject(sc.hub.nameOfHubVelocity).setState(_col(hub.v_BN_N))
     return BasiliskSim(sim, sc, effectors, dt_ns, keep)
 
 
@@ -255,7 +276,7 @@ def run_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Loads(
 def from_scenario(scenario) -> tuple[Model, HubState, Loads]:
     """The Basilisk inputs of a ``kanechain.scenario.Scenario``.  Refuses what
     Basilisk's effector cannot take from constant messages: time-varying
-    reference profiles, the hub attitude controller, locked hinges."""
+    reference profiles and the hub attitude controller."""
     from kanechain.orbit import Orbit
     from kanechain.scenario import CenterOfMass, PointB
 
@@ -263,8 +284,6 @@ def from_scenario(scenario) -> tuple[Model, HubState, Loads]:
         raise ValueError("reference profiles have no Basilisk counterpart here")
     if scenario.controller is not None:
         raise ValueError("the hub attitude controller has no Basilisk counterpart here")
-    if any(b.locked for b in scenario.bodies()):
-        raise ValueError("locked hinges are not mapped onto Basilisk here")
     hs = scenario.hub_state
     common = dict(sigma_BN=tuple(hs.sigma_BN), omega_BN_B=tuple(hs.omega_BN_B))
     tr = hs.translation

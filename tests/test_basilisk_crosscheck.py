@@ -184,3 +184,105 @@ def test_basilisk_matches_python_rk4(case):
         assert np.any(jumps > 1.5), "the scenario is meant to cross |sigma| = 1"
     err = state_errors(X, Y, model.n_total)
     assert max(err.values()) <= ORACLE_TOL, err
+
+
+# ------------------------------------------- Basilisk against the kanechain runtime
+#
+# The issue's cross-check: the same scenario through Basilisk and through
+# kanechain's compiled RK4 loop at the same step.  Measured over these 20-60 s
+# runs (6000 steps at most): largest difference 1.8e-13 (angles, rates, MRPs;
+# positions and velocities relative), 2e-15 to 2e-13 per case: the ulp-level
+# differences of two implementations grown by the dynamics.  The issue asks
+# <= 1e-9; the tolerance here is 1e-11, fifty times the worst measured figure
+# and still far below what any modelling difference gives (oracle tests above).
+RUNTIME_TOL = 1e-11
+MU_EARTH = 3.986004415e14
+
+
+def _runtime_scenario(seed, sizes, *, duration, inputs=True, massless_first=False, gravity=False,
+                      translation=None, loads=False, lock=(), dt=0.01, output_every=10):
+    from dataclasses import replace
+
+    from kanechain.scenario import Gravity, HubState as KcHubState, Loads as KcLoads, Scenario, Simulation
+
+    model = random_model(seed, sizes, inputs=inputs, massless_first=massless_first)
+    if lock:
+        chains = []
+        for c, chain in enumerate(model.chains):
+            bodies = [replace(b, locked=True, theta_dot=0.0) if (c, i) in lock else b
+                      for i, b in enumerate(chain.bodies)]
+            chains.append(Chain(chain.name, tuple(bodies)))
+        model = Model(model.hub, tuple(chains))
+    rng = np.random.default_rng(seed + 2000)
+    state = KcHubState(sigma_BN=rng.uniform(-0.4, 0.4, 3), omega_BN_B=rng.uniform(-0.2, 0.2, 3),
+                       translation=translation)
+    return Scenario(model=model,
+                    simulation=Simulation(duration=duration, dt=dt, output_dt=output_every * dt),
+                    hub_state=state, gravity=Gravity(MU_EARTH) if gravity else None,
+                    loads=KcLoads(L_B=rng.uniform(-1.0, 1.0, 3), F_N=rng.uniform(-5.0, 5.0, 3))
+                    if loads else KcLoads(),
+                    name=f"crosscheck {seed} {sizes}")
+
+
+def _runtime_cases():
+    from kanechain.orbit import Orbit
+    from kanechain.scenario import CenterOfMass, PointB
+
+    leo_r = [-4020338.690396649, 7490566.741852513, 5248299.211589362]
+    leo_v = [-5199.77710904224, -3436.681645356935, 1041.576797498721]
+    return {
+        # one body, conservative (springs only), a minute of free drift
+        # (this one and the next cross |sigma| = 1: the shadow switch is compared too)
+        "n1-60s": dict(seed=21, sizes=(1,), duration=60.0, inputs=False,
+                       translation=PointB([1.0, 2.0, 3.0], [0.1, 0.0, 0.0])),
+        # gravity from orbital elements of C, motor torques, dampers, references
+        "n4-orbit": dict(seed=22, sizes=(4,), duration=60.0, gravity=True,
+                         translation=Orbit(a=7.5e6, e=0.05, i=0.3, raan=1.0, argp=0.5, f=0.2)),
+        # two chains, massless intermediate axes, hub torque and force
+        "2chains-3-5-loads": dict(seed=23, sizes=(3, 5), duration=30.0, massless_first=True,
+                                  translation=PointB([0.0, 0.0, 0.0], [0.0, 0.0, 0.0]), loads=True),
+        # gravity with C's initial state given, massless first axis
+        "n8-gravity-C": dict(seed=24, sizes=(8,), duration=30.0, massless_first=True, gravity=True,
+                             translation=CenterOfMass([7.0e6, 1.0e5, -2.0e5], [10.0, 7500.0, 100.0])),
+        # sixteen bodies in orbit, every input and load
+        "n16-gravity-loads": dict(seed=25, sizes=(16,), duration=20.0, gravity=True, loads=True,
+                                  translation=PointB(leo_r, leo_v)),
+        # two chains of 2 and 16 bodies, gravity, loads
+        "2chains-2-16": dict(seed=26, sizes=(2, 16), duration=20.0, massless_first=True, gravity=True,
+                             loads=True, translation=Orbit(a=8.0e6, e=0.1, i=0.0, raan=0.0, argp=0.0, f=0.0)),
+        # locked hinges (Basilisk's motorLockInMsg), one per chain, in the middle and at the tip
+        "2chains-locked": dict(seed=27, sizes=(4, 3), duration=30.0, lock=((0, 1), (1, 2)),
+                               translation=PointB([5.0, -1.0, 2.0], [0.0, 0.2, -0.1]), loads=True),
+    }
+
+
+RUNTIME_CASES = ["n1-60s", "n4-orbit", "2chains-3-5-loads", "n8-gravity-C", "n16-gravity-loads",
+                 "2chains-2-16", "2chains-locked"]
+
+
+@pytest.mark.parametrize("case", RUNTIME_CASES)
+def test_basilisk_matches_kanechain_runtime(case):
+    from kanechain.integrate import run
+
+    from benchmarks.basilisk_model import from_scenario
+
+    scenario = _runtime_scenario(**_runtime_cases()[case])
+    sim = scenario.simulation
+    traj = run(scenario)
+    model, hub, loads = from_scenario(scenario)
+    steps = int(round(sim.duration / sim.dt))
+    bsk = run_basilisk(model, hub, loads, dt=sim.dt, steps=steps, output_every=sim.output_stride)
+
+    np.testing.assert_allclose(traj.t, bsk.t, rtol=0, atol=1e-12 * sim.duration)
+    X = np.hstack([traj.r_BN_N, traj.v_BN_N, traj.sigma_BN, traj.omega_BN_B, traj.theta, traj.theta_dot])
+    Y = stacked(bsk)
+    assert X.shape == Y.shape == (steps // sim.output_stride + 1, 12 + 2 * model.n_total)
+    assert np.abs(X[-1, 12:] - X[0, 12:]).max() > 1e-2  # the hinges moved
+    if case in ("n1-60s", "n4-orbit"):
+        assert np.linalg.norm(np.diff(X[:, 6:9], axis=0), axis=1).max() > 1.5, "expected an MRP switch"
+    locked = np.array([b.locked for ch in model.chains for b in ch.bodies])
+    if locked.any():
+        n = model.n_total
+        assert np.all(traj.theta_dot[:, locked] == 0.0) and np.all(Y[:, 12 + n:][:, locked] == 0.0)
+    err = state_errors(X, Y, model.n_total)
+    assert max(err.values()) <= RUNTIME_TOL, err
