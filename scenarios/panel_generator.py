@@ -1,0 +1,179 @@
+"""Write the paper's flexible-panel scenario (Sec. VI.B) for any number of subpanels.
+
+    python scenarios/panel_generator.py N [-o FILE] [--expand]
+
+The panel is always the paper's 18 x 3 x 0.3 m, 100 kg plate on the 1000 kg
+hub, slewing to sigma_RN = [0.3, 0.4, 0.5] under MRP feedback (T = 50 s,
+xi = 0.9) for 10 minutes at dt = 0.1 s; N only changes how finely it is
+lumped.  By default the panel is a ``flexible_panel`` component table; with
+``--expand`` it is written out as the equivalent ``spinning_bodies`` chain,
+body by body (the same model: the tests check both against each other).
+``scenarios/flexible_panel.toml`` is this script's output for N = 5.
+
+The paper gives every hinge the same spring and damper whatever the
+lumping, so finer lumping makes the chain stiffer: its fastest linearized
+mode grows about as N^3 (|lambda| = 7.6 1/s for N = 5, 48 for N = 8, 434 for
+N = 16), mostly through the bending dampers acting on ever smaller
+subpanels.  Classic RK4 is stable only for |lambda| dt below about 2.8, so
+the generator picks the RK4 step: the paper's 0.1 s, or the largest step of
+the 1-2-5 series (a divisor of the 1 s output interval) with
+|lambda|max dt <= 1 (``--dt`` overrides it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+PANEL = dict(length=18.0, width=3.0, thickness=0.3, mass=100.0, r_HB_B=[0.0, 1.5, 2.85],
+             k_bending=400.0, c_bending=80.0, k_torsion=20.0, c_torsion=10.0)
+
+HEAD = """\
+# The paper's Section VI.B: a spacecraft with a highly flexible panel, slewing
+# from rest to an inertial target attitude under MRP feedback.
+# Written by scenarios/panel_generator.py {n}{expand_flag} (edit that, not this file).
+# Run:  kanechain run {path} -o out/{stem}.npz
+name = "flexible panel, {n} subpanels (Vaz Carneiro, Allard, Schaub, Sec. VI.B)"
+
+[simulation]
+duration = 600.0          # 10 min
+dt = {dt!r:<21}# s, RK4 ({dt_note})
+output_dt = 1.0
+
+[gravity]
+mu = 3.986004415e14       # Earth, m^3/s^2
+
+[hub]                     # Table 3: a 3 x 3 x 6 m box of 1000 kg
+mass = 1000.0
+I_Bc_B = [[3750.0, 0.0, 0.0], [0.0, 3750.0, 0.0], [0.0, 0.0, 1500.0]]
+r_BcB_B = [0.0, 0.0, 0.0]
+sigma_BN = [0.0, 0.0, 0.0]
+omega_BN_B = [0.0, 0.0, 0.0]
+
+[hub.orbit]               # Table 4
+a = 8000e3                # m
+e = 0.1
+i = 0.0
+raan = 0.0
+argp = 0.0
+f = 0.0
+
+[hub.controller]          # MRP feedback to the inertial target
+type = "mrp_pd"
+sigma_RN = [0.3, 0.4, 0.5]
+T = 50.0                  # s, settling time
+xi = 0.9                  # damping ratio
+
+# An 18 x 3 x 0.3 m, 100 kg panel in {n} subpanels of {m_sub:g} kg: each a massless
+# bending body about x, then the subpanel twisting about y.  Subpanel inertia
+# diag({Ixx:.10g}, {Iyy:.10g}, {Izz:.10g}) kg m^2 about its CoM [0, {com:.10g}, 0] m, first
+# hinge [0, 1.5, 2.85] m from B, hinge spacing [0, {spacing:.10g}, 0] m{table7}.
+"""
+
+COMPONENT = """\
+[[effector]]
+type = "flexible_panel"
+name = "panel"
+length = 18.0             # m, along the hinge frame's y
+width = 3.0               # m, along x
+thickness = 0.3           # m, along z
+mass = 100.0              # kg
+n_subpanels = {n}
+r_HB_B = [0.0, 1.5, 2.85] # m, root of the first subpanel from B
+k_bending = 400.0         # N m/rad
+c_bending = 80.0          # N m s/rad
+k_torsion = 20.0          # N m/rad
+c_torsion = 10.0          # N m s/rad
+"""
+
+
+# the paper's 0.1 s, then 0.05, 0.02, 0.01, 0.005, ... (written so each is the decimal it reads)
+STEPS = [0.1] + [float(f"{m}e-{e}") for e in range(2, 10) for m in (5, 2, 1)]
+
+
+def fastest_mode(n: int) -> float:
+    """|lambda|max of the panel's hinge dynamics linearized about the
+    undeflected state on a fixed hub: theta_ddot = -M^-1 (K theta + C theta_dot),
+    M the effector mass matrix (Eq. 48) at theta = 0."""
+    import numpy as np
+
+    from kanechain.components import flexible_panel
+    from kanechain.derivation.reference import chain_kinematics, effector_mass_matrix
+
+    chain = flexible_panel("panel", n_subpanels=n, **PANEL)
+    kin = chain_kinematics(chain, np.zeros(chain.n), np.zeros(chain.n), np.zeros(3))
+    M_inv = np.linalg.inv(effector_mass_matrix(kin))
+    K = np.diag([b.k for b in chain.bodies])
+    C = np.diag([b.c for b in chain.bodies])
+    A = np.block([[np.zeros((chain.n, chain.n)), np.eye(chain.n)], [-M_inv @ K, -M_inv @ C]])
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+
+
+def _mat(m) -> str:
+    return "[" + ", ".join(_vec(row) for row in m) + "]"
+
+
+def expanded_bodies(n: int) -> str:
+    """The component's chain written out as [[effector.body]] tables."""
+    from kanechain.components import flexible_panel
+
+    chain = flexible_panel("panel", n_subpanels=n, **PANEL)
+    out = ['[[effector]]\ntype = "spinning_bodies"\nname = "panel"\n']
+    for i, b in enumerate(chain.bodies):
+        kind = "bending" if i % 2 == 0 else "torsion"
+        out.append(f"\n[[effector.body]]                 # subpanel {i // 2 + 1}, {kind}\n"
+                   f"mass = {b.mass!r}\nI_Sc_S = {_mat(b.I_Sc_S)}\nr_ScS_S = {_vec(b.r_ScS_S)}\n"
+                   f"r_SP_P = {_vec(b.r_SP_P)}\ns_hat_S = {_vec(b.s_hat_S)}\n"
+                   f"k = {b.k!r}\nc = {b.c!r}\n")
+    return "".join(out)
+
+
+def scenario_text(n: int, expand: bool = False, path: str = "scenarios/flexible_panel.toml",
+                  dt: float | None = None) -> str:
+    if n < 1:
+        raise ValueError(f"the number of subpanels must be >= 1, got {n}")
+    lam = fastest_mode(n)
+    if dt is None:
+        dt = next(h for h in STEPS if h * lam <= 1.0)
+        dt_note = f"fastest linearized mode {lam:.3g} 1/s, dt |lambda| = {dt * lam:.2f}"
+    else:
+        dt_note = f"given; fastest linearized mode {lam:.3g} 1/s, dt |lambda| = {dt * lam:.2f}"
+    m_sub, l_sub = PANEL["mass"] / n, PANEL["length"] / n
+    w, t = PANEL["width"], PANEL["thickness"]
+    flags = (" --expand" if expand else "") + ("" if "given" not in dt_note else f" --dt {dt!r}")
+    head = HEAD.format(
+        n=n, expand_flag=flags, dt=dt, dt_note=dt_note, path=path, stem=Path(path).stem,
+        m_sub=m_sub, Ixx=m_sub * (l_sub * l_sub + t * t) / 12.0,
+        Iyy=m_sub * (w * w + t * t) / 12.0, Izz=m_sub * (w * w + l_sub * l_sub) / 12.0,
+        com=l_sub / 2.0, spacing=l_sub, table7=" (Table 7)" if n == 5 else "")
+    return head + (expanded_bodies(n) if expand else COMPONENT.format(n=n))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("n", type=int, help="number of subpanels (>= 1)")
+    ap.add_argument("-o", "--output", help="scenario file to write (default: standard output)")
+    ap.add_argument("--expand", action="store_true",
+                    help="write the explicit spinning_bodies chain instead of the component")
+    ap.add_argument("--dt", type=float, default=None,
+                    help="RK4 step in s (default: chosen from the chain's fastest mode)")
+    args = ap.parse_args(argv)
+    if args.n < 1:
+        ap.error(f"the number of subpanels must be >= 1, got {args.n}")
+    if args.dt is not None and not (args.dt > 0 and round(1.0 / args.dt) * args.dt == 1.0):
+        ap.error(f"--dt must be > 0 and divide the 1 s output interval, got {args.dt}")
+    text = scenario_text(args.n, args.expand, args.output or f"panel_{args.n}.toml", args.dt)
+    if args.output:
+        Path(args.output).write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
