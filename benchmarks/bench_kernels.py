@@ -1,0 +1,308 @@
+"""Kernel benchmark: ns per full state-derivative evaluation (one call
+computing rddot_BN_B, omegadot_BN_B and every theta_ddot) of the chain of
+``benchmarks/kernel_chain.py`` for N = 1, 2, 4, ..., 64, all measured in one
+run, with a check that every implementation computes the same numbers.
+
+    python -m benchmarks.bench_kernels            # the figures (a few minutes)
+    python -m benchmarks.bench_kernels --quick    # seconds: checks everything works
+
+Implementations (``impl`` in results.json, benchmark ``kernel-eval``):
+
+- ``pinocchio-aba``: Pinocchio 4.1's C++ ``aba`` (free-flyer root, LOCAL
+  convention, external force on the root) compiled here header-only with
+  -O3 -march=native, timed in C++ (benchmarks/cpp/pinocchio_aba_bench.cpp);
+  the baseline of every ratio;
+- ``pinocchio-aba-wheel``: the same program calling the ``aba`` compiled into
+  the wheel's libpinocchio_default (built for a generic x86-64, so this
+  program is too: Eigen's ABI depends on the vector width);
+- ``kanechain-c-recursive``, ``kanechain-c-dense``: the generated C kernel
+  (generated/kanechain_kernel.c, -O3 -march=native) timed in a C loop
+  (benchmarks/cpp/kc_kernel_bench.c), solver 0 and 1;
+- ``kanechain-python-recursive``, ``kanechain-python-dense``: the same
+  kernels called from Python through ``kanechain.generated._kernels.Kernel``
+  with preallocated outputs; the difference to the C loop at N = 1 is the
+  Python call overhead;
+- ``pinocchio-python``: ``pinocchio.aba`` called from Python;
+- ``numpy-reference``: ``kanechain.derivation.reference.accelerations``
+  (fewer samples: it is seconds per call at N = 64).
+
+Timing: a sample is a run of back-to-back calls lasting at least
+``--min-sample-us``; the figure is the median over ``--samples`` samples of
+ns per call (benchmarks/cpp/timing.h, and the same scheme in Python).
+
+Agreement: every implementation's accelerations are compared with the C++
+``pinocchio-aba`` output at the same state, max |difference| / max |value|
+over each of rddot, omegadot and theta_ddot; more than 1e-10 fails the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from kanechain.derivation.model import Model
+from kanechain.derivation.reference import accelerations
+
+from .kernel_chain import SIZES, chain_model, chain_state
+from .results_io import merge_rows
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+CPP = HERE / "cpp"
+BUILD = ROOT / "build" / "bench"
+AGREE_TOL = 1e-10
+BENCHMARK = "kernel-eval"
+
+# Pinocchio's CMake target sets these (its joint variant exceeds boost's
+# default MPL limits).
+PIN_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+               "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
+NATIVE = ["-O3", "-march=native", "-DNDEBUG"]
+QUIET = ["-w"]  # Eigen and boost headers warn a lot under -O3; none of it is ours
+
+
+# --------------------------------------------------------------------- build
+
+def cmeel_prefix() -> Path:
+    import pinocchio
+    for parent in Path(pinocchio.__file__).resolve().parents:
+        if parent.name == "cmeel.prefix":
+            return parent
+    raise RuntimeError("pinocchio is not installed from the `pin` wheel (no cmeel.prefix)")
+
+
+def _build(out: Path, cmd: list[str], sources: list[Path]) -> Path:
+    """Compile unless the binary is newer than its sources and was built
+    with the same command (a stamp file holds it)."""
+    stamp = out.with_suffix(".cmd")
+    text = " ".join(cmd)
+    if (out.exists() and stamp.exists() and stamp.read_text() == text
+            and all(out.stat().st_mtime > s.stat().st_mtime for s in sources)):
+        return out
+    print(f"compiling {out.name} ...", flush=True)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True)
+    stamp.write_text(text)
+    print(f"  {time.perf_counter() - t0:.0f} s", flush=True)
+    return out
+
+
+def build_pinocchio(wheel_lib: bool) -> Path:
+    prefix = cmeel_prefix()
+    inc, eigen, lib = prefix / "include", prefix / "include" / "eigen3", prefix / "lib"
+    if not (eigen / "Eigen" / "Core").exists():
+        raise RuntimeError(f"no Eigen headers in {eigen}: pip install cmeel-eigen (the bench extra)")
+    src = CPP / "pinocchio_aba_bench.cpp"
+    cxx = os.environ.get("CXX", "g++")
+    if wheel_lib:
+        out = BUILD / "pinocchio_aba_bench_wheel"
+        cmd = [cxx, "-std=c++17", "-O3", "-DNDEBUG", *QUIET, *PIN_DEFINES,
+               "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", f"-I{inc}", f"-I{eigen}", str(src),
+               "-o", str(out), f"-L{lib}", "-lpinocchio_default", f"-Wl,-rpath,{lib}"]
+    else:
+        out = BUILD / "pinocchio_aba_bench"
+        cmd = [cxx, "-std=c++17", *NATIVE, *QUIET, *PIN_DEFINES, f"-I{inc}", f"-I{eigen}", str(src),
+               "-o", str(out)]
+    return _build(out, cmd, [src, CPP / "timing.h"])
+
+
+def build_kernel() -> Path:
+    gen = ROOT / "generated"
+    srcs = [CPP / "kc_kernel_bench.c", gen / "kanechain_kernel.c"]
+    out = BUILD / "kc_kernel_bench"
+    cc = os.environ.get("CC", "gcc")
+    cmd = [cc, "-std=c11", *NATIVE, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o", str(out), "-lm"]
+    return _build(out, cmd, [*srcs, gen / "kanechain_kernel.h", CPP / "timing.h"])
+
+
+# -------------------------------------------------------------------- inputs
+
+def kc_input_text(model: Model, st: dict) -> str:
+    """kc_model arrays and one state for kc_kernel_bench.c (its key list)."""
+    bodies = [b for ch in model.chains for b in ch.bodies]
+    hub = model.hub
+    rows = {
+        "n_chains": [len(model.chains)],
+        "chain_offset": list(model.offsets),
+        "hub_mass": [hub.mass],
+        "hub_I_Bc_B": np.ravel(hub.I_Bc_B),
+        "hub_r_BcB_B": hub.r_BcB_B,
+        "mass": [b.mass for b in bodies],
+        "I_Sc_S": np.ravel([b.I_Sc_S for b in bodies]),
+        "r_ScS_S": np.ravel([b.r_ScS_S for b in bodies]),
+        "r_SP_P": np.ravel([b.r_SP_P for b in bodies]),
+        "s_hat_S": np.ravel([b.s_hat_S for b in bodies]),
+        "dcm_S0P": np.ravel([b.dcm_S0P for b in bodies]),
+        "omega": st["omega_BN_B"],
+        "theta": st["theta"],
+        "theta_dot": st["theta_dot"],
+        "F_B_L_B": np.concatenate([st["F_B"], st["L_B"]]),
+        "u": st["u"],
+    }
+    return "".join(k + "".join(f" {float(x)!r}" for x in v) + "\n" for k, v in rows.items())
+
+
+def run_timer(cmd: list) -> dict:
+    """Run a timing program; its output is 'key numbers...' lines."""
+    out = subprocess.run([str(c) for c in cmd], check=True, capture_output=True, text=True).stdout
+    res = {}
+    for line in out.splitlines():
+        key, *vals = line.split()
+        res[key] = np.array([float(v) for v in vals])
+    return res
+
+
+# ------------------------------------------------------------ python timing
+
+def time_python(fn, samples: int, min_sample_ns: float) -> dict:
+    """Same scheme as timing.h: calibrate the calls per sample, median."""
+    for _ in range(min(100, samples * 10)):
+        fn()
+    inner = 1
+    clock = time.perf_counter_ns
+    while True:
+        t0 = clock()
+        for _ in range(inner):
+            fn()
+        if clock() - t0 >= min_sample_ns or inner >= 1 << 24:
+            break
+        inner *= 2
+    per = []
+    for _ in range(samples):
+        t0 = clock()
+        for _ in range(inner):
+            fn()
+        per.append((clock() - t0) / inner)
+    per.sort()
+    return dict(median_ns=per[len(per) // 2], q1_ns=per[len(per) // 4],
+                q3_ns=per[(3 * len(per)) // 4], samples=samples, inner=inner)
+
+
+# ----------------------------------------------------------------- agreement
+
+def rel_diff(a, b) -> float:
+    """Worst of the three outputs' max |a - b| / max |b|."""
+    worst = 0.0
+    for x, y in zip(a, b):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        worst = max(worst, float(np.max(np.abs(x - y)) / max(float(np.max(np.abs(y))), 1e-300)))
+    return worst
+
+
+# ---------------------------------------------------------------------- main
+
+def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
+    from .pinocchio_model import (PinocchioInputs, dump_text, kanechain_accelerations,
+                                  pinocchio_inputs, to_pinocchio)
+    import pinocchio as pin
+
+    model, st = chain_model(n), chain_state(n)
+    pm = to_pinocchio(model)
+    inputs = pinocchio_inputs(pm, st["omega_BN_B"], st["theta"], st["theta_dot"], st["u"],
+                              st["F_B"], st["L_B"])
+    BUILD.mkdir(parents=True, exist_ok=True)
+    pin_file, kc_file = BUILD / f"pinocchio_n{n}.txt", BUILD / f"kanechain_n{n}.txt"
+    pin_file.write_text(dump_text(pm, inputs))
+    kc_file.write_text(kc_input_text(model, st))
+    min_ns = args.min_sample_us * 1e3
+    timed = {}  # impl -> (timing dict, accelerations)
+
+    for impl, exe in (("pinocchio-aba", exes["pin"]), ("pinocchio-aba-wheel", exes["pin_wheel"])):
+        r = run_timer([exe, pin_file, args.samples, min_ns])
+        timed[impl] = (r, kanechain_accelerations(r["ddq"], inputs.v))
+    for impl, solver in (("kanechain-c-recursive", 0), ("kanechain-c-dense", 1)):
+        if "kc" in exes:
+            r = run_timer([exes["kc"], kc_file, solver, args.samples, min_ns])
+            timed[impl] = (r, (r["rddot"], r["omegadot"], r["theta_ddot"]))
+
+    data = pm.createData()
+    fext = pin.StdVec_Force()
+    for f in inputs.fext:
+        fext.append(f)
+    aba = functools.partial(pin.aba, pm, data, inputs.q, inputs.v, inputs.tau, fext)
+    t = time_python(aba, args.samples, min_ns)
+    timed["pinocchio-python"] = (t, kanechain_accelerations(np.array(aba()), inputs.v))
+
+    if kernel_cls is not None:
+        for solver in ("recursive", "dense"):
+            k = kernel_cls(model, solver=solver)
+            outs = (np.empty(3), np.empty(3), np.empty(n))
+            call = functools.partial(k.accelerations, st["omega_BN_B"], st["theta"], st["theta_dot"],
+                                     st["u"], st["F_B"], st["L_B"], *outs)
+            t = time_python(call, args.samples, min_ns)
+            call()
+            timed[f"kanechain-python-{solver}"] = (t, tuple(o.copy() for o in outs))
+
+    if n <= args.numpy_max_n:
+        ref = functools.partial(accelerations, model, **st)
+        t0 = time.perf_counter()
+        acc = ref()
+        once = time.perf_counter() - t0
+        samples = int(max(3, min(args.samples, args.numpy_budget_s / max(once, 1e-9))))
+        t = time_python(ref, samples, 0.0)
+        timed["numpy-reference"] = (t, (acc.rddot_BN_B, acc.omegadot_BN_B, acc.theta_ddot))
+
+    base_ns = float(np.ravel(timed["pinocchio-aba"][0]["median_ns"])[0])
+    base_acc = timed["pinocchio-aba"][1]
+    rows, bad = [], []
+    for impl, (t, acc) in timed.items():
+        diff = rel_diff(acc, base_acc)
+        if diff > AGREE_TOL:
+            bad.append(f"{impl}: {diff:.2e}")
+        med = float(np.ravel(t["median_ns"])[0])
+        rows.append(dict(benchmark=BENCHMARK, impl=impl, n=n, ns_per_eval=med,
+                         q1_ns=float(np.ravel(t["q1_ns"])[0]), q3_ns=float(np.ravel(t["q3_ns"])[0]),
+                         samples=int(np.ravel(t["samples"])[0]), ratio_to_pinocchio_aba=med / base_ns,
+                         rel_diff_vs_pinocchio_aba=diff))
+        print(f"N = {n:2d}  {impl:28s} {med:12.1f} ns  {med / base_ns:6.2f}x  diff {diff:.1e}", flush=True)
+    if bad:
+        raise RuntimeError(f"N = {n}: accelerations disagree with Pinocchio beyond {AGREE_TOL:g}: "
+                           + "; ".join(bad))
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description="kanechain kernels against Pinocchio's aba")
+    ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    ap.add_argument("--samples", type=int, default=101, help="samples per timing (median)")
+    ap.add_argument("--min-sample-us", type=float, default=500.0, help="minimum length of one sample")
+    ap.add_argument("--numpy-max-n", type=int, default=64)
+    ap.add_argument("--numpy-budget-s", type=float, default=10.0, help="time for the reference per N")
+    ap.add_argument("--quick", action="store_true", help="few short samples; results.json untouched")
+    ap.add_argument("--no-write", action="store_true", help="do not touch results.json")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.samples, args.min_sample_us, args.numpy_max_n, args.numpy_budget_s = 5, 50.0, 16, 0.5
+
+    exes = {"pin": build_pinocchio(wheel_lib=False), "pin_wheel": build_pinocchio(wheel_lib=True)}
+    if (ROOT / "generated" / "kanechain_kernel.c").exists():
+        exes["kc"] = build_kernel()
+    else:
+        print("generated/kanechain_kernel.c missing (run make derive): C kernel not timed")
+    try:
+        from kanechain.generated._kernels import Kernel
+    except ImportError as exc:
+        print(f"kanechain.generated._kernels not importable ({exc}): Python-level kernel not timed")
+        Kernel = None
+
+    rows = []
+    for n in args.sizes:
+        rows += bench_size(n, exes, args, Kernel)
+    if args.quick or args.no_write:
+        print("(results.json not written)")
+    else:
+        merge_rows(rows)
+        print(f"wrote {len(rows)} rows into benchmarks/results.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
