@@ -202,13 +202,14 @@ void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *
     aux[KC_AUX_E_ORB] = E_orb;
     cross3(r_CN, v_CN, aux + KC_AUX_H_ORB);
     for (int i = 0; i < 3; ++i) aux[KC_AUX_H_ORB + i] *= m_sc;
-    /* E_rot = T_rot + sum 1/2 k (theta - theta_ref)^2,  H_rot in N components */
+    /* E_rot = T_rot + sum over free hinges 1/2 k (theta - theta_ref)^2,  H_rot in N components */
     double V = 0.0;
     for (int i = 0; i < n; ++i) {
         double r, rd;
         kc_reference(&s->hinges, i, t, &r, &rd);
         ref[i] = r;
         ref[n + i] = rd;
+        if (m->locked && m->locked[i]) continue; /* a locked spring does nothing */
         V += 0.5 * s->hinges.k[i] * (theta[i] - r) * (theta[i] - r);
     }
     aux[KC_AUX_E_ROT] = T_rot + V;
@@ -274,7 +275,6 @@ static int advance_rk4(kc_sim *s, long max_steps) {
     while (s->step < s->n_steps) {
         if (max_steps > 0 && budget-- == 0) return KC_MORE;
         long j = s->step;
-        if (s->ctrl_stride > 0 && j % s->ctrl_stride == 0) sample_controller(s);
         /* time from the step count, not accumulated, so rows sit on the grid */
         double t = (double)j * s->dt;
         double h = (j == s->n_steps - 1) ? s->last_h : s->dt;
@@ -285,6 +285,8 @@ static int advance_rk4(kc_sim *s, long max_steps) {
         switch_mrp(x);
         s->step = j + 1;
         s->t = (s->step == s->n_steps) ? s->duration : (double)s->step * s->dt;
+        /* a held torque is sampled at the step boundary, before the row that shows it */
+        if (s->ctrl_stride > 0 && s->step % s->ctrl_stride == 0) sample_controller(s);
         if (s->step % s->out_stride == 0 || s->step == s->n_steps) record_row(s);
     }
     return KC_DONE;
