@@ -10,6 +10,7 @@ the GIL and without allocating when output arrays are passed in.
 ``api_capsule()`` hands the C function table to other extension modules.
 """
 
+from cpython.buffer cimport PyBUF_C_CONTIGUOUS, PyBUF_FORMAT, PyBUF_WRITABLE, PyBuffer_Release, PyObject_GetBuffer
 from cpython.pycapsule cimport PyCapsule_New
 import numpy as np
 
@@ -53,6 +54,30 @@ def api_capsule():
     return PyCapsule_New(<void *> &kc_api_table, KC_API_CAPSULE_NAME, NULL)
 
 
+# Below this many DOFs a call is shorter than releasing and retaking the GIL.
+cdef enum:
+    _NOGIL_FROM = 16
+cdef tuple _ARG_NAMES = ("omega", "theta", "theta_dot", "u", "F_B", "L_B", "rddot_out", "omegadot_out",
+                         "theta_ddot_out")
+cdef bint _LENGTH_IS_N[9]
+_LENGTH_IS_N[:] = [False, True, True, True, False, False, False, False, True]
+cdef double _EMPTY = 0.0
+
+
+cdef double *_acquire(object a, Py_buffer *view, Py_ssize_t n, bint writable, str name) except NULL:
+    """Pointer into a contiguous float64 array of length n (the caller releases the view)."""
+    flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (PyBUF_WRITABLE if writable else 0)
+    try:
+        PyObject_GetBuffer(a, view, flags)
+    except (TypeError, ValueError, BufferError) as e:
+        raise TypeError(f"{name}: expected a contiguous{' writable' if writable else ''} float64 array ({e})") from None
+    if (view.ndim != 1 or view.itemsize != 8 or view.format == NULL or view.format[0] == 0
+            or view.format[len(view.format) - 1] != b'd' or view.shape[0] != n):
+        PyBuffer_Release(view)
+        raise ValueError(f"{name}: expected a float64 array of length {n}")
+    return <double *> view.buf if view.buf != NULL else &_EMPTY
+
+
 def _stack(n, values, width):
     """Per-body parameters as one contiguous array (one dummy row when there are no bodies)."""
     out = np.zeros((max(n, 1), width), dtype=np.float64)
@@ -74,7 +99,8 @@ cdef class Kernel:
     cdef readonly tuple offsets
     cdef object _keep           # the arrays the struct points into
     cdef double[::1] _ws
-    cdef double[::1] _zero3
+    cdef object _zeros_3, _zeros_n, _bound
+    cdef double *_bound_ptr[9]
 
     def __init__(self, model, solver="recursive"):
         if solver not in SOLVERS:
@@ -119,7 +145,9 @@ cdef class Kernel:
         self.m.locked = &v_locked[0]
         self.m.solver = SOLVERS[solver]
         self._ws = np.zeros(kc_workspace_doubles(&self.m), dtype=np.float64)
-        self._zero3 = np.zeros(3, dtype=np.float64)
+        self._zeros_3 = np.zeros(3)
+        self._zeros_n = np.zeros(n)
+        self._bound = None
 
     def model_ptr(self):
         """Address of the kc_model this kernel owns (valid while the Kernel lives)."""
@@ -128,45 +156,77 @@ cdef class Kernel:
     def workspace_doubles(self):
         return kc_workspace_doubles(&self.m)
 
+    cdef int _call(self, double **p):
+        """kc_accelerations on the argument pointers p (the order of ``accelerations``)."""
+        cdef int status
+        if self.n_total >= _NOGIL_FROM:
+            with nogil:
+                status = kc_accelerations(&self.m, &self._ws[0], p[0], p[1], p[2], p[4], p[5], p[3],
+                                                  p[6], p[7], p[8])
+        else:
+            status = kc_accelerations(&self.m, &self._ws[0], p[0], p[1], p[2], p[4], p[5], p[3],
+                                              p[6], p[7], p[8])
+        return status
+
     cdef void _check(self, int status) except *:
         if status != 0:
             raise KernelError(
                 "effector mass matrix M_theta is not positive definite" if status == 1
                 else "hub system of Eq. 13 is singular")
 
-    def accelerations(self, const double[::1] omega, const double[::1] theta, const double[::1] theta_dot,
-                      const double[::1] u=None, const double[::1] F_B=None, const double[::1] L_B=None,
-                      double[::1] rddot_out=None, double[::1] omegadot_out=None,
-                      double[::1] theta_ddot_out=None):
-        """(rddot_BN_B, omegadot_BN_B, theta_ddot); into the out arrays when given."""
-        cdef int n = self.n_total, status
-        if omega.shape[0] != 3 or theta.shape[0] != n or theta_dot.shape[0] != n:
-            raise ValueError(f"expected omega (3,), theta and theta_dot ({n},)")
+    def accelerations(self, omega, theta, theta_dot, u=None, F_B=None, L_B=None,
+                      rddot_out=None, omegadot_out=None, theta_ddot_out=None):
+        """(rddot_BN_B, omegadot_BN_B, theta_ddot) for float64 1-d contiguous arrays; written into
+        the out arrays when given (then nothing is allocated).  u, F_B, L_B default to zero."""
+        cdef Py_ssize_t n = self.n_total
+        cdef Py_buffer views[9]
+        cdef double *p[9]
+        cdef int got = 0, status = 0, j
         if u is None:
-            u = np.zeros(n)
+            u = self._zeros_n
         if F_B is None:
-            F_B = self._zero3
+            F_B = self._zeros_3
         if L_B is None:
-            L_B = self._zero3
+            L_B = self._zeros_3
         if rddot_out is None:
             rddot_out = np.empty(3)
         if omegadot_out is None:
             omegadot_out = np.empty(3)
         if theta_ddot_out is None:
             theta_ddot_out = np.empty(n)
-        if (u.shape[0] != n or F_B.shape[0] != 3 or L_B.shape[0] != 3 or rddot_out.shape[0] != 3
-                or omegadot_out.shape[0] != 3 or theta_ddot_out.shape[0] != n):
-            raise ValueError("wrong length of u, F_B, L_B or an output array")
-        cdef double dummy = 0.0
-        cdef const double *th = &theta[0] if n else &dummy
-        cdef const double *thd = &theta_dot[0] if n else &dummy
-        cdef const double *pu = &u[0] if n else &dummy
-        cdef double *thdd = &theta_ddot_out[0] if n else &dummy
-        with nogil:
-            status = kc_accelerations(&self.m, &self._ws[0], &omega[0], th, thd, &F_B[0], &L_B[0], pu,
-                                      &rddot_out[0], &omegadot_out[0], thdd)
+        args = (omega, theta, theta_dot, u, F_B, L_B, rddot_out, omegadot_out, theta_ddot_out)
+        try:
+            for j in range(9):
+                p[j] = _acquire(args[j], &views[j], n if _LENGTH_IS_N[j] else 3, j >= 6, _ARG_NAMES[j])
+                got += 1
+            status = self._call(p)
+        finally:
+            for j in range(got):
+                PyBuffer_Release(&views[j])
         self._check(status)
-        return rddot_out.base, omegadot_out.base, theta_ddot_out.base
+        return rddot_out, omegadot_out, theta_ddot_out
+
+    def bind(self, omega, theta, theta_dot, u, F_B, L_B, rddot_out, omegadot_out, theta_ddot_out):
+        """Fix the arrays ``evaluate()`` reads and writes (kept alive by the kernel): the
+        lowest-overhead way to call the kernel repeatedly from Python."""
+        args = (omega, theta, theta_dot, u, F_B, L_B, rddot_out, omegadot_out, theta_ddot_out)
+        cdef Py_buffer view
+        cdef int j
+        for j in range(9):
+            self._bound_ptr[j] = _acquire(args[j], &view, self.n_total if _LENGTH_IS_N[j] else 3, j >= 6,
+                                          _ARG_NAMES[j])
+            PyBuffer_Release(&view)   # the references below keep the memory alive
+        self._bound = args
+
+    def evaluate(self):
+        """``accelerations`` on the arrays given to ``bind``, results into its out arrays."""
+        cdef double **p = self._bound_ptr
+        cdef int status
+        if self._bound is None:
+            raise RuntimeError("call bind(...) first")
+        status = self._call(p)
+        if status:
+            self._check(status)
 
     def energy_momentum(self, const double[::1] omega, const double[::1] theta, const double[::1] theta_dot):
         """(m_sc, c_B, cdot_B, T_rot, H_rot_C_B) at this state (Eqs. B1, B2 with the hub)."""

@@ -151,3 +151,24 @@ def test_plain_c_caller(tmp_path):
         want = np.concatenate(Kernel(model, solver=solver).accelerations(*args))
         # same source, but compiled with other flags: equal to rounding
         assert np.max(np.abs(line - want)) <= 1e-14 * np.max(np.abs(want))
+
+
+def test_bind_evaluate_equals_accelerations_and_bad_arrays_are_named():
+    rng = np.random.default_rng(10)
+    model = random_model(rng, [3])
+    s = random_state(rng, 3)
+    k = Kernel(model, solver="dense")
+    ins = [s[key] for key in ("omega", "theta", "theta_dot", "u", "F_B", "L_B")]
+    outs = (np.empty(3), np.empty(3), np.empty(3))
+    k.bind(*ins, *outs)
+    k.evaluate()
+    want = k.accelerations(*ins)
+    assert all(np.array_equal(a, b) for a, b in zip(outs, want))
+    with pytest.raises(ValueError, match="theta_dot"):
+        k.accelerations(s["omega"], s["theta"], np.zeros(4))
+    with pytest.raises(ValueError, match="rddot_out"):
+        k.accelerations(*ins, rddot_out=np.zeros(3, dtype=np.float32))
+    with pytest.raises(TypeError, match="theta_ddot_out"):
+        k.accelerations(*ins, theta_ddot_out=np.zeros(6)[::2])
+    with pytest.raises(ValueError, match="omega"):
+        k.accelerations(np.zeros(3, dtype=np.int64), s["theta"], s["theta_dot"])
