@@ -17,8 +17,9 @@ install: $(VENV)/bin/activate
 test: install
 	$(VPY) -m pytest -q tests
 
+# the paper's robotic-arm scenario end to end: run, summary, figures in out/demo
 demo: install
-	$(VPY) -m kanechain.derivation.check
+	$(VPY) scenarios/paper.py arm --out out/demo
 
 check-derivation: install
 	$(VPY) -m kanechain.derivation.check
@@ -26,6 +27,16 @@ check-derivation: install
 derive: $(VENV)/bin/activate
 	$(VPIP) install -q jinja2 numpy sympy
 	$(VPY) -m templates.render generated
+
+bench: $(VENV)/bin/activate
+	$(VPIP) install -q ".[bench]"
+	$(VPY) -m benchmarks.bench_kernels
+	$(VPY) -m benchmarks.basilisk_step
+	$(VPY) -m benchmarks.report
+
+# both paper scenarios (Sec. VI): runs, summaries, figures in out/scenarios
+scenarios: install
+	$(VPY) scenarios/paper.py all --out out/scenarios
 
 clean:
 	rm -rf build *.egg-info

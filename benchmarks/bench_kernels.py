@@ -231,6 +231,10 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
     t = time_python(aba, args.samples, min_ns)
     timed["pinocchio-python"] = (t, kanechain_accelerations(np.array(aba()), inputs.v))
 
+    # what the Python timing loop itself costs per call: a builtin through
+    # functools.partial, the same call path as the timed functions
+    floor = time_python(functools.partial(max, 0, 1), args.samples, min_ns)["median_ns"]
+
     if kernel_cls is not None:
         for solver in ("recursive", "dense"):
             k = kernel_cls(model, solver=solver)
@@ -258,10 +262,13 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
         if diff > AGREE_TOL:
             bad.append(f"{impl}: {diff:.2e}")
         med = float(np.ravel(t["median_ns"])[0])
-        rows.append(dict(benchmark=BENCHMARK, impl=impl, n=n, ns_per_eval=med,
-                         q1_ns=float(np.ravel(t["q1_ns"])[0]), q3_ns=float(np.ravel(t["q3_ns"])[0]),
-                         samples=int(np.ravel(t["samples"])[0]), ratio_to_pinocchio_aba=med / base_ns,
-                         rel_diff_vs_pinocchio_aba=diff))
+        row = dict(benchmark=BENCHMARK, impl=impl, n=n, ns_per_eval=med,
+                   q1_ns=float(np.ravel(t["q1_ns"])[0]), q3_ns=float(np.ravel(t["q3_ns"])[0]),
+                   samples=int(np.ravel(t["samples"])[0]), ratio_to_pinocchio_aba=med / base_ns,
+                   rel_diff_vs_pinocchio_aba=diff)
+        if "python" in impl:
+            row["python_loop_floor_ns"] = floor
+        rows.append(row)
         print(f"N = {n:2d}  {impl:28s} {med:12.1f} ns  {med / base_ns:6.2f}x  diff {diff:.1e}", flush=True)
     if bad:
         raise RuntimeError(f"N = {n}: accelerations disagree with Pinocchio beyond {AGREE_TOL:g}: "
@@ -301,6 +308,8 @@ def main(argv=None) -> int:
     else:
         merge_rows(rows)
         print(f"wrote {len(rows)} rows into benchmarks/results.json")
+        from .report import main as report
+        report()
     return 0
 
 
