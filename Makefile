@@ -28,6 +28,12 @@ derive: $(VENV)/bin/activate
 	$(VPIP) install -q jinja2 numpy sympy
 	$(VPY) -m templates.render generated
 
+bench: $(VENV)/bin/activate
+	$(VPIP) install -q ".[bench]"
+	$(VPY) -m benchmarks.bench_kernels
+	$(VPY) -m benchmarks.basilisk_step
+	$(VPY) -m benchmarks.report
+
 # both paper scenarios (Sec. VI): runs, summaries, figures in out/scenarios
 scenarios: install
 	$(VPY) scenarios/paper.py all --out out/scenarios
