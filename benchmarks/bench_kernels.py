@@ -22,6 +22,8 @@ Implementations (``impl`` in results.json, benchmark ``kernel-eval``):
   kernels called from Python through ``kanechain.generated._kernels.Kernel``
   with preallocated outputs; the difference to the C loop at N = 1 is the
   Python call overhead;
+- ``kanechain-python-evaluate``: the recursive kernel through ``bind()`` once
+  and ``evaluate()`` per call (arrays fixed in advance, the cheapest call);
 - ``pinocchio-python``: ``pinocchio.aba`` called from Python;
 - ``numpy-reference``: ``kanechain.derivation.reference.accelerations``
   (fewer samples: it is seconds per call at N = 64).
@@ -244,6 +246,13 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
             t = time_python(call, args.samples, min_ns)
             call()
             timed[f"kanechain-python-{solver}"] = (t, tuple(o.copy() for o in outs))
+            if solver == "recursive" and hasattr(k, "bind"):
+                outs = (np.empty(3), np.empty(3), np.empty(n))
+                k.bind(st["omega_BN_B"], st["theta"], st["theta_dot"], st["u"], st["F_B"], st["L_B"],
+                       *outs)
+                t = time_python(k.evaluate, args.samples, min_ns)
+                k.evaluate()
+                timed["kanechain-python-evaluate"] = (t, tuple(o.copy() for o in outs))
 
     if n <= args.numpy_max_n:
         ref = functools.partial(accelerations, model, **st)

@@ -14,7 +14,8 @@ MD = HERE / "results.md"
 BASELINE = "pinocchio-aba"
 # column order of the kernel table; impls not listed follow in name order
 KERNEL_ORDER = ["kanechain-c-recursive", "kanechain-c-dense", "pinocchio-aba-wheel",
-                "kanechain-python-recursive", "kanechain-python-dense", "pinocchio-python",
+                "kanechain-python-recursive", "kanechain-python-dense", "kanechain-python-evaluate",
+                "pinocchio-python",
                 "numpy-reference"]
 
 TARGETS = """\
@@ -85,6 +86,7 @@ def target_lines(by) -> list[str]:
         if big:
             lines.append(f"- dense, N = 64: {big[0]:.2f}x ({'meets' if big[0] <= 1.5 else 'misses'} <= 1.5x)")
     for py, c in (("kanechain-python-recursive", "kanechain-c-recursive"),
+                  ("kanechain-python-evaluate", "kanechain-c-recursive"),
                   ("pinocchio-python", BASELINE)):
         if 1 in by and py in by[1] and c in by[1]:
             over = by[1][py]["ns_per_eval"] - by[1][c]["ns_per_eval"]

@@ -147,3 +147,35 @@ def test_wrong_placement_is_detected():
                               st["F_B"], st["L_B"])
     _, _, thdd = aba_accelerations(pm, pm.createData(), inputs)
     assert rel_err(thdd, ref.theta_ddot) > 1e-3
+
+
+# The generated kernel against Pinocchio: Pinocchio is fast, so this reaches
+# N = 64 at general parameters, where the NumPy reference takes seconds.
+# Bounds of issue 3: 1e-12 up to N = 16, 1e-10 beyond (M_theta's
+# conditioning grows with N; the dense solve feels it, the recursive barely).
+def kernel_bound(n: int) -> float:
+    return 1e-12 if n <= 16 else 1e-10
+
+
+@pytest.mark.parametrize("solver", ["recursive", "dense"])
+@pytest.mark.parametrize("lengths", [[1], [7], [16], [2, 9, 5], [32], [64]])
+def test_generated_kernel_matches_pinocchio(solver, lengths):
+    from kanechain.generated._kernels import Kernel
+
+    rng = np.random.default_rng(sum(lengths) + 17 * len(lengths))
+    massless = {(c, i) for c, n in enumerate(lengths) for i in range(0, n - 1, 3)}
+    model = random_model(rng, lengths, massless=massless)
+    pm = to_pinocchio(model)
+    data = pm.createData()
+    kernel = Kernel(model, solver=solver)
+    worst = 0.0
+    for _ in range(3):
+        st = random_state(rng, model.n_total)
+        inputs = pinocchio_inputs(pm, st["omega_BN_B"], st["theta"], st["theta_dot"], st["u"],
+                                  st["F_B"], st["L_B"], v_BN_B=rng.normal(scale=5.0, size=3),
+                                  sigma_BN=0.5 * unit(rng))
+        want = aba_accelerations(pm, data, inputs)
+        got = kernel.accelerations(st["omega_BN_B"], st["theta"], st["theta_dot"], st["u"],
+                                   st["F_B"], st["L_B"])
+        worst = max(worst, *(rel_err(g, w) for g, w in zip(got, want)))
+    assert worst <= kernel_bound(model.n_total), worst
