@@ -387,8 +387,9 @@ def flexible_panel(name: str, *, length: float, width: float, thickness: float,
 # and returns (Chain, {dof name: profile}).
 
 
-def _read_hinge(t, profiles: dict, dof: str) -> dict:
-    """The hinge keys of one DOF's table, and its optional [profile] table."""
+def read_hinge(t, profiles: dict, dof: str) -> dict:
+    """The hinge keys of one DOF's table as keyword arguments of ``Hinge``;
+    its optional ``[profile]`` table goes into ``profiles[dof]``."""
     from .errors import within
     from .loader import profile_from_table  # the loader imports this module lazily
 
@@ -408,20 +409,23 @@ def _read_hinge(t, profiles: dict, dof: str) -> dict:
     return kw
 
 
-def _subtable(t, key: str):
+def subtable(t, key: str):
+    """A required sub-table ``[key]``."""
     sub = t.table(key)
     if sub is None:
         raise ModelError(t.key(key), "missing required table")
     return sub
 
 
-def _subtables(t, key: str):
+def subtables(t, key: str):
+    """An array of tables ``[[key]]`` as loader Tables named ``effector.key[i]``."""
     from .loader import Table
 
     return [Table(row, f"{t.where}.{key}[{i}]") for i, row in enumerate(t.tables(key), start=1)]
 
 
-def _dof(t, index: int) -> str:
+def dof_name(t, index: int) -> str:
+    """The DOF name of body ``index`` (from 1) of the effector being read."""
     return f"{t.where}.body[{index}]"
 
 
@@ -429,17 +433,17 @@ def _read_wheel(t, profiles: dict, dof: str) -> Wheel:
     kw = dict(mass=t.number("mass"), J_s=t.number("J_s"), J_t=t.number("J_t"),
               com_offset=t.number("com_offset", 0.0),
               product_of_inertia=t.number("product_of_inertia", 0.0))
-    return Wheel(**kw, **_read_hinge(t, profiles, dof))
+    return Wheel(**kw, **read_hinge(t, profiles, dof))
 
 
 def _read_panel(t, profiles: dict, dof: str) -> Panel:
     kw = dict(mass=t.number("mass"), I_Sc_S=t.matrix("I_Sc_S"), d=t.number("d"))
-    return Panel(**kw, **_read_hinge(t, profiles, dof))
+    return Panel(**kw, **read_hinge(t, profiles, dof))
 
 
 def _file_reaction_wheel(t):
     profiles: dict = {}
-    wheel = _read_wheel(t, profiles, _dof(t, 1))
+    wheel = _read_wheel(t, profiles, dof_name(t, 1))
     chain = reaction_wheel(t.where, wheel=wheel, spin_axis_B=t.vector("spin_axis_B"),
                            r_WB_B=t.vector("r_WB_B", ZERO3),
                            transverse_axis_B=t.vector("transverse_axis_B", None))
@@ -448,7 +452,7 @@ def _file_reaction_wheel(t):
 
 def _file_hinged_panel(t):
     profiles: dict = {}
-    panel = _read_panel(t, profiles, _dof(t, 1))
+    panel = _read_panel(t, profiles, dof_name(t, 1))
     chain = hinged_panel(t.where, panel=panel, r_HB_B=t.vector("r_HB_B"),
                          dcm_HB=t.matrix("dcm_HB", EYE3))
     return chain, profiles
@@ -456,13 +460,13 @@ def _file_hinged_panel(t):
 
 def _file_dual_hinged_panel(t):
     profiles: dict = {}
-    rows = _subtables(t, "panel")
+    rows = subtables(t, "panel")
     if len(rows) != 2:
         raise ModelError(t.key("panel"), f"a dual-hinged panel has exactly 2 [[effector.panel]] "
                                          f"tables, got {len(rows)}")
     panels = []
     for i, row in enumerate(rows, start=1):
-        panels.append(_read_panel(row, profiles, _dof(t, i)))
+        panels.append(_read_panel(row, profiles, dof_name(t, i)))
         row.finish()
     chain = dual_hinged_panel(t.where, panels=panels, l1=t.number("l1"),
                               r_H1B_B=t.vector("r_H1B_B"), dcm_H1B=t.matrix("dcm_H1B", EYE3))
@@ -471,12 +475,12 @@ def _file_dual_hinged_panel(t):
 
 def _file_vscmg(t):
     profiles: dict = {}
-    g = _subtable(t, "gimbal")
+    g = subtable(t, "gimbal")
     gimbal = Gimbal(mass=g.number("mass", 0.0), I_Sc_S=g.matrix("I_Sc_S", ZERO33),
-                    r_ScS_S=g.vector("r_ScS_S", ZERO3), **_read_hinge(g, profiles, _dof(t, 1)))
+                    r_ScS_S=g.vector("r_ScS_S", ZERO3), **read_hinge(g, profiles, dof_name(t, 1)))
     g.finish()
-    wt = _subtable(t, "wheel")
-    wheel = _read_wheel(wt, profiles, _dof(t, 2))
+    wt = subtable(t, "wheel")
+    wheel = _read_wheel(wt, profiles, dof_name(t, 2))
     r_WG_G = wt.vector("r_WG_G", ZERO3)
     wt.finish()
     chain = vscmg(t.where, gimbal=gimbal, wheel=wheel, r_GB_B=t.vector("r_GB_B"),
@@ -488,17 +492,17 @@ def _file_vscmg(t):
 def _file_robotic_arm(t):
     profiles: dict = {}
     links, index = [], 0
-    rows = _subtables(t, "link")
+    rows = subtables(t, "link")
     if not rows:
         raise ModelError(t.key("link"), "an arm needs at least one [[effector.link]]")
     for lt in rows:
         axes = []
-        axis_rows = _subtables(lt, "axis")
+        axis_rows = subtables(lt, "axis")
         if not axis_rows:
             raise ModelError(lt.key("axis"), "a joint needs 1 to 3 [[effector.link.axis]] tables")
         for at in axis_rows:
             index += 1
-            axes.append(Axis(s_hat_S=at.vector("s_hat_S"), **_read_hinge(at, profiles, _dof(t, index))))
+            axes.append(Axis(s_hat_S=at.vector("s_hat_S"), **read_hinge(at, profiles, dof_name(t, index))))
             at.finish()
         links.append(Link(mass=lt.number("mass"), I_Sc_S=lt.matrix("I_Sc_S"),
                           r_ScS_S=lt.vector("r_ScS_S"), r_SP_P=lt.vector("r_SP_P"),

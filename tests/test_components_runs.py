@@ -447,3 +447,54 @@ def test_components_without_damping_conserve_all_four(name):
     traj = run(scenario)
     d = _conserved_drifts(traj)
     assert all(v < 1e-12 for v in d.values()), d
+
+
+def _example():
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "example_component.py"
+    spec = importlib.util.spec_from_file_location("example_component", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["example_component"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_readme_example_component_from_python_and_file():
+    """The README's new component: the Python function, its file reader and
+    a profiled slew (the internal motion leaves the momentum at zero)."""
+    ex = _example()
+    text = HEAD.replace("omega_BN_B = [0.01, -0.02, 0.015]", "") + """
+[[effector]]
+type = "antenna"
+name = "dish"
+mass = 40.0
+I_Sc_S = [[10.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 10.0]]
+boom = 1.2
+r_GB_B = [0.0, 1.5, 3.0]
+[effector.azimuth]
+k = 200.0
+c = 60.0
+[effector.elevation]
+k = 200.0
+c = 60.0
+[effector.elevation.profile]
+type = "smoothed_bang_bang"
+theta_final = 1.0471975511965976
+a = 8.726646259971648e-4
+T_s = 10.0
+"""
+    s = loader.from_dict(tomllib.loads(text))
+    py = ex.slew_scenario()
+    for a, b in zip(s.bodies(), py.bodies()):
+        for key in ("mass", "I_Sc_S", "r_ScS_S", "r_SP_P", "s_hat_S", "dcm_S0P", "k", "c"):
+            assert np.array_equal(getattr(a, key), getattr(b, key)), key
+    assert list(s.profiles) == ["dish.body[2]"]
+    with pytest.raises(loader.ModelError, match=r"^dish\.elevation\.spring: unknown key"):
+        loader.from_dict(tomllib.loads(text.replace("[effector.elevation]\n", "[effector.elevation]\nspring = 1.0\n")))
+    traj = run(py)
+    assert np.degrees(traj.theta[-1, 1]) == pytest.approx(60.0, abs=1e-6)
+    assert np.linalg.norm(traj.omega_BN_B[-1]) < 1e-8
+    assert np.max(np.linalg.norm(traj.H_rot_N, axis=1)) < 1e-6
