@@ -4,6 +4,7 @@ hub attitude and rate (Figs. 10, 13) and conservation (Fig. B1)."""
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -68,8 +69,10 @@ def conservation_figure(traj: Trajectory, path) -> None:
         ax.grid(True, alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("time [s]")
-    note = " (not conservative: " + "; ".join(traj.nonconservative) + ")" if traj.nonconservative else ""
-    fig.suptitle(_title(traj, "conservation, change from t = 0") + note, fontsize=11)
+    lines = [_title(traj, "conservation, change from t = 0")]
+    if traj.nonconservative:
+        lines.append("not conservative: " + "; ".join(traj.nonconservative))
+    fig.suptitle("\n".join(w for line in lines for w in textwrap.wrap(line, 110)), fontsize=11)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
