@@ -15,6 +15,9 @@ Implementations (``impl`` in results.json, benchmark ``kernel-eval``):
 - ``pinocchio-aba-wheel``: the same program calling the ``aba`` compiled into
   the wheel's libpinocchio_default (built for a generic x86-64, so this
   program is too: Eigen's ABI depends on the vector width);
+- ``pinocchio-aba-world``, ``pinocchio-aba-wheel-world``: both with aba's
+  WORLD convention (same ddq, other internal frames; faster on long chains
+  here), so the report can also compare with the fastest Pinocchio;
 - ``kanechain-c-recursive``, ``kanechain-c-dense``: the generated C kernel
   (generated/kanechain_kernel.c, -O3 -march=native) timed in a C loop
   (benchmarks/cpp/kc_kernel_bench.c), solver 0 and 1;
@@ -54,7 +57,7 @@ from kanechain.derivation.model import Model
 from kanechain.derivation.reference import accelerations
 
 from .kernel_chain import SIZES, chain_model, chain_state
-from .results_io import merge_rows
+from .results_io import RESULTS, merge_rows
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -218,8 +221,9 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
     timed = {}  # impl -> (timing dict, accelerations)
 
     for impl, exe in (("pinocchio-aba", exes["pin"]), ("pinocchio-aba-wheel", exes["pin_wheel"])):
-        r = run_timer([exe, pin_file, args.samples, min_ns])
-        timed[impl] = (r, kanechain_accelerations(r["ddq"], inputs.v))
+        for convention, suffix in (("local", ""), ("world", "-world")):
+            r = run_timer([exe, pin_file, args.samples, min_ns, convention])
+            timed[impl + suffix] = (r, kanechain_accelerations(r["ddq"], inputs.v))
     for impl, solver in (("kanechain-c-recursive", 0), ("kanechain-c-dense", 1)):
         if "kc" in exes:
             r = run_timer([exes["kc"], kc_file, solver, args.samples, min_ns])
@@ -233,9 +237,8 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
     t = time_python(aba, args.samples, min_ns)
     timed["pinocchio-python"] = (t, kanechain_accelerations(np.array(aba()), inputs.v))
 
-    # what the Python timing loop itself costs per call: a builtin through
-    # functools.partial, the same call path as the timed functions
-    floor = time_python(functools.partial(max, 0, 1), args.samples, min_ns)["median_ns"]
+    # what the Python timing loop itself costs per call: the cheapest builtin
+    floor = time_python(int, args.samples, min_ns)["median_ns"]
 
     if kernel_cls is not None:
         for solver in ("recursive", "dense"):
@@ -294,6 +297,7 @@ def main(argv=None) -> int:
     ap.add_argument("--numpy-budget-s", type=float, default=10.0, help="time for the reference per N")
     ap.add_argument("--quick", action="store_true", help="few short samples; results.json untouched")
     ap.add_argument("--no-write", action="store_true", help="do not touch results.json")
+    ap.add_argument("--results", type=Path, default=RESULTS, help="results file to merge into")
     args = ap.parse_args(argv)
     if args.quick:
         args.samples, args.min_sample_us, args.numpy_max_n, args.numpy_budget_s = 5, 50.0, 16, 0.5
@@ -315,10 +319,10 @@ def main(argv=None) -> int:
     if args.quick or args.no_write:
         print("(results.json not written)")
     else:
-        merge_rows(rows)
-        print(f"wrote {len(rows)} rows into benchmarks/results.json")
+        merge_rows(rows, args.results)
+        print(f"wrote {len(rows)} rows into {args.results}")
         from .report import main as report
-        report()
+        report(["--results", str(args.results), "--out", str(args.results.with_suffix(".md"))])
     return 0
 
 

@@ -5,15 +5,18 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections import defaultdict
+from pathlib import Path
 
-from .results_io import HERE, load
+from .results_io import HERE, RESULTS, load
 
 MD = HERE / "results.md"
 BASELINE = "pinocchio-aba"
 # column order of the kernel table; impls not listed follow in name order
-KERNEL_ORDER = ["kanechain-c-recursive", "kanechain-c-dense", "pinocchio-aba-wheel",
+KERNEL_ORDER = ["kanechain-c-recursive", "kanechain-c-dense", "pinocchio-aba-world",
+                "pinocchio-aba-wheel", "pinocchio-aba-wheel-world",
                 "kanechain-python-recursive", "kanechain-python-dense", "kanechain-python-evaluate",
                 "pinocchio-python",
                 "numpy-reference"]
@@ -57,6 +60,21 @@ def kernel_section(rows: list[dict]) -> list[str]:
                          f"{_ns(r['ns_per_eval'])} ({r['ns_per_eval'] / row[BASELINE]['ns_per_eval']:.2f}x)")
         worst = max(r.get("rel_diff_vs_pinocchio_aba", 0.0) for r in row.values())
         out.append(f"| {n} | " + " | ".join(cells) + f" | {worst:.1e} |")
+    out += ["", "Against the fastest Pinocchio variant of each N (whichever of the "
+            "`pinocchio-aba*` rows is quickest):", "",
+            "| N | fastest Pinocchio | kanechain-c-recursive | kanechain-c-dense |",
+            "|---:|---|---:|---:|"]
+    for n in sorted(by):
+        pins = {i: r for i, r in by[n].items() if i.startswith("pinocchio-aba")}
+        if not pins:
+            continue
+        best = min(pins, key=lambda i: pins[i]["ns_per_eval"])
+        best_ns = pins[best]["ns_per_eval"]
+        cells = [f"`{best}` {_ns(best_ns)}"]
+        for c in ("kanechain-c-recursive", "kanechain-c-dense"):
+            r = by[n].get(c)
+            cells.append("" if r is None else f"{r['ns_per_eval'] / best_ns:.2f}x")
+        out.append(f"| {n} | " + " | ".join(cells) + " |")
     out += ["", TARGETS, ""]
     out += target_lines(by)
     return out
@@ -93,7 +111,7 @@ def target_lines(by) -> list[str]:
             tail = f" ({'meets' if over <= 300 else 'misses'} <= 300 ns)" if py.startswith("kanechain") else ""
             floor = by[1][py].get("python_loop_floor_ns")
             loop = "" if floor is None else (f", of which {floor:.0f} ns is the timing loop's own "
-                                             "cost per call (a builtin called the same way)")
+                                             "cost per call (calling the builtin `int()`)")
             lines.append(f"- Python call overhead at N = 1, `{py}` minus `{c}`: {over:.0f} ns{tail}{loop}")
     return lines
 
@@ -111,8 +129,8 @@ def generic_section(bench: str, rows: list[dict]) -> list[str]:
     return out + [""]
 
 
-def render() -> str:
-    data = load()
+def render(results: Path = RESULTS) -> str:
+    data = load(results)
     groups = defaultdict(list)
     for r in data["rows"]:
         groups[r.get("benchmark", "")].append(r)
@@ -128,8 +146,12 @@ def render() -> str:
 
 
 def main(argv=None) -> int:
-    MD.write_text(render())
-    print(f"wrote {MD.relative_to(HERE.parent)}")
+    ap = argparse.ArgumentParser(description="results.md from results.json")
+    ap.add_argument("--results", type=Path, default=RESULTS)
+    ap.add_argument("--out", type=Path, default=MD)
+    args = ap.parse_args(argv)
+    args.out.write_text(render(args.results))
+    print(f"wrote {args.out}")
     return 0
 
 

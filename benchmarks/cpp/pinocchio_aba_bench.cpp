@@ -10,7 +10,8 @@
 //    Eigen::Ref arguments, so the instantiation compiled into the wheel's
 //    libpinocchio_default is what runs (Pinocchio as shipped).
 //
-// usage: pinocchio_aba_bench MODEL.txt SAMPLES MIN_SAMPLE_NS
+// usage: pinocchio_aba_bench MODEL.txt SAMPLES MIN_SAMPLE_NS [local|world]
+//   the convention of aba's internal frames (default local); ddq is the same
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -118,6 +119,7 @@ struct Context
 {
   const Problem * p;
   pin::Data * data;
+  pin::Convention convention;
 };
 
 static void eval(void * ctx_)
@@ -129,24 +131,31 @@ static void eval(void * ctx_)
   const Ref q(p.q), v(p.v), tau(p.tau);
   pin::aba<double, 0, pin::JointCollectionDefaultTpl, Ref, Ref, Ref, pin::Force,
            std::allocator<pin::Force>>(p.model, *ctx->data, q, v, tau, p.fext,
-                                       pin::Convention::LOCAL);
+                                       ctx->convention);
 #else
-  pin::aba(p.model, *ctx->data, p.q, p.v, p.tau, p.fext, pin::Convention::LOCAL);
+  pin::aba(p.model, *ctx->data, p.q, p.v, p.tau, p.fext, ctx->convention);
 #endif
 }
 
 int main(int argc, char ** argv)
 {
-  if (argc != 4)
+  if (argc != 4 && argc != 5)
   {
-    std::fprintf(stderr, "usage: %s MODEL.txt SAMPLES MIN_SAMPLE_NS\n", argv[0]);
+    std::fprintf(stderr, "usage: %s MODEL.txt SAMPLES MIN_SAMPLE_NS [local|world]\n", argv[0]);
+    return 2;
+  }
+  const std::string convention = argc == 5 ? argv[4] : "local";
+  if (convention != "local" && convention != "world")
+  {
+    std::fprintf(stderr, "convention must be local or world, not %s\n", convention.c_str());
     return 2;
   }
   try
   {
     const Problem p = read_problem(argv[1]);
     pin::Data data(p.model);
-    Context ctx{&p, &data};
+    Context ctx{&p, &data,
+                convention == "world" ? pin::Convention::WORLD : pin::Convention::LOCAL};
     const kc_timing t = kc_time(eval, &ctx, std::atoi(argv[2]), std::atof(argv[3]));
     eval(&ctx);
     std::printf("median_ns %.6g\nmin_ns %.6g\nq1_ns %.6g\nq3_ns %.6g\ninner %ld\nsamples %d\n",
