@@ -204,6 +204,15 @@ def rel_diff(a, b) -> float:
 
 # ---------------------------------------------------------------------- main
 
+def setup_info() -> dict:
+    import pinocchio
+    cc = os.environ.get("CC", "gcc")
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()
+    return {"compiler": version[0] if version else cc, "flags": " ".join(NATIVE),
+            "pinocchio": pinocchio.__version__, "python": sys.version.split()[0],
+            "numpy": np.__version__}
+
+
 def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
     from .pinocchio_model import (PinocchioInputs, dump_text, kanechain_accelerations,
                                   pinocchio_inputs, to_pinocchio)
@@ -319,7 +328,7 @@ def main(argv=None) -> int:
     if args.quick or args.no_write:
         print("(results.json not written)")
     else:
-        merge_rows(rows, args.results)
+        merge_rows(rows, args.results, kernel_bench_setup=setup_info())
         print(f"wrote {len(rows)} rows into {args.results}")
         from .report import main as report
         report(["--results", str(args.results), "--out", str(args.results.with_suffix(".md"))])

@@ -137,6 +137,9 @@ def render(results: Path = RESULTS) -> str:
     out = ["# kanechain benchmarks", "",
            "Written by `make bench` from `benchmarks/results.json`; all figures of one "
            "benchmark come from the same run.", "", f"CPU: {data.get('cpu', 'unknown')}", ""]
+    setup = data.get("kernel_bench_setup")
+    if setup:
+        out += ["Kernel benchmark set-up: " + ", ".join(f"{k} {v}" for k, v in setup.items()), ""]
     if "kernel-eval" in groups:
         out += kernel_section(groups.pop("kernel-eval"))
         out.append("")
