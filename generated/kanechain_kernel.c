@@ -157,13 +157,21 @@ static inline void add_parallel_axis3(double k, const double a[3], double O[9])
 
 /* ==== phase 1: kinematics, Eqs. 17-30 ==== */
 
-/* [S S0] for a rotation by theta about the unit axis s (the spec's PRV convention) */
-static inline void prv_dcm(const double s[3], double theta, double R[9])
+/* [B S] = X [S S0]^T with X = [B S0] and [S S0] = c I - sin [s~] + (1 - c) s s^T (the spec's PRV
+ * convention for a rotation by theta about the unit axis s, S0 components): row x of X becomes
+ * c x + sin (x x s) + (1 - c) (x . s) s.  Also s in B components, X s, since [S S0] s = s. */
+static inline void rotate_about_axis(const double X[9], const double s[3], double theta, double dcm_BS[9],
+                                     double s_B[3])
 {
     const double c = cos(theta), sn = sin(theta), v = 1.0 - c;
-    R[0] = c + v * s[0] * s[0];         R[1] = v * s[0] * s[1] + sn * s[2]; R[2] = v * s[0] * s[2] - sn * s[1];
-    R[3] = v * s[1] * s[0] - sn * s[2]; R[4] = c + v * s[1] * s[1];         R[5] = v * s[1] * s[2] + sn * s[0];
-    R[6] = v * s[2] * s[0] + sn * s[1]; R[7] = v * s[2] * s[1] - sn * s[0]; R[8] = c + v * s[2] * s[2];
+    for (int r = 0; r < 3; ++r) {
+        const double *x = X + 3 * r;
+        double xs[3];
+        const double d = dot3(x, s);
+        cross3(x, s, xs);
+        s_B[r] = d;
+        for (int k = 0; k < 3; ++k) dcm_BS[3 * r + k] = c * x[k] + sn * xs[k] + v * d * s[k];
+    }
 }
 
 void kc_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3],
@@ -185,17 +193,15 @@ void kc_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3],
             double *dcm_BS = b + KC_BODY_DCM_BS, *I = b + KC_BODY_I_SC;
             double *omega_SB = b + KC_BODY_OMEGA_SB, *omega_SN = b + KC_BODY_OMEGA_SN;
             double *rp_Sc = b + KC_BODY_RPRIME_SC, *acc = b + KC_BODY_ACC_BIAS, *alpha = b + KC_BODY_ALPHA_BIAS;
-            double r_SP_B[3], rho[3], R[9], dcm_SP[9], tmp[9], s_thd[3];
+            double r_SP_B[3], rho[3], dcm_BS0[9], tmp[9], s_thd[3];
             double rp_S[3], rpp_S[3], alpha_SB[3], rpp_Sc[3];
 
             /* Eq. 17: hinge i is fixed in its parent */
             mv3(dcm_BP, R_SP_P(i), r_SP_B);
             for (int k = 0; k < 3; ++k) r_S[k] = r_P[k] + r_SP_B[k];
-            /* [S_i P] = [S_i S_i0][S_i0 P];  [B S_i] = [B P][S_i P]^T */
-            prv_dcm(S_HAT_S(i), theta[i], R);
-            mm3(R, DCM_S0P(i), dcm_SP);
-            mmt3(dcm_BP, dcm_SP, dcm_BS);
-            mv3(dcm_BS, S_HAT_S(i), s);
+            /* [B S_i] = [B P][S_i0 P]^T [S_i S_i0]^T */
+            mmt3(dcm_BP, DCM_S0P(i), dcm_BS0);
+            rotate_about_axis(dcm_BS0, S_HAT_S(i), theta[i], dcm_BS, s);
             mv3(dcm_BS, R_SCS_S(i), rho);                       /* r_{Sc_i/S_i} */
             for (int k = 0; k < 3; ++k) r_Sc[k] = r_S[k] + rho[k];
             mm3(dcm_BS, I_SC_S(i), tmp);
@@ -577,60 +583,53 @@ static int chain_dense(const kc_model *m, double *ws, int c, double f_B[3], doub
 
 /* ==== the hub's system, Eqs. 13-15 ==== */
 
-/* LU factorization with partial pivoting of a 3x3; 1 if singular */
-static int lu3(double A[9], int piv[3])
+/* A = L diag(d) L^T of a symmetric positive definite 3x3 (lower triangle read), kept as
+ * f = (l10, l20, l21, 1/d0, 1/d1, 1/d2); 1 if A is not positive definite.  Reciprocal pivots:
+ * three divisions per factorization, none per solve. */
+static int ldl3(const double A[9], double f[6])
 {
-    for (int k = 0; k < 3; ++k) {
-        int p = k;
-        for (int i = k + 1; i < 3; ++i)
-            if (fabs(A[3 * i + k]) > fabs(A[3 * p + k])) p = i;
-        piv[k] = p;
-        if (p != k)
-            for (int j = 0; j < 3; ++j) { double t = A[3 * k + j]; A[3 * k + j] = A[3 * p + j]; A[3 * p + j] = t; }
-        if (!(fabs(A[3 * k + k]) > 0.0) || !isfinite(A[3 * k + k])) return 1;
-        for (int i = k + 1; i < 3; ++i) {
-            const double l = A[3 * i + k] / A[3 * k + k];
-            A[3 * i + k] = l;
-            for (int j = k + 1; j < 3; ++j) A[3 * i + j] -= l * A[3 * k + j];
-        }
-    }
+    const double d0 = A[0];
+    if (!(d0 > 0.0)) return 1;
+    const double i0 = 1.0 / d0, l10 = A[3] * i0, l20 = A[6] * i0;
+    const double d1 = A[4] - l10 * A[3];
+    if (!(d1 > 0.0)) return 1;
+    const double i1 = 1.0 / d1, l21 = (A[7] - l20 * A[3]) * i1;
+    const double d2 = A[8] - l20 * A[6] - l21 * l21 * d1;
+    if (!(d2 > 0.0)) return 1;
+    f[0] = l10; f[1] = l20; f[2] = l21; f[3] = i0; f[4] = i1; f[5] = 1.0 / d2;
     return 0;
 }
 
-static void lu3_solve(const double LU[9], const int piv[3], double x[3])
+static inline void ldl3_solve(const double f[6], double x[3])
 {
-    for (int k = 0; k < 3; ++k) {
-        const int p = piv[k];
-        if (p != k) { double t = x[k]; x[k] = x[p]; x[p] = t; }
-        for (int i = k + 1; i < 3; ++i) x[i] -= LU[3 * i + k] * x[k];
-    }
-    for (int k = 2; k >= 0; --k) {
-        for (int j = k + 1; j < 3; ++j) x[k] -= LU[3 * k + j] * x[j];
-        x[k] /= LU[3 * k + k];
-    }
+    x[1] -= f[0] * x[0];
+    x[2] -= f[1] * x[0] + f[2] * x[1];
+    x[0] *= f[3]; x[1] *= f[4]; x[2] *= f[5];
+    x[1] -= f[2] * x[2];
+    x[0] -= f[0] * x[1] + f[1] * x[2];
 }
 
-/* Eq. 14: omegadot_B = (D - C A^-1 B)^-1 (v_Rot - C A^-1 v_Trans); Eq. 15: rddot_B = A^-1 (v_Trans - B omegadot_B) */
+/* Eq. 14: omegadot_B = (D - C A^-1 B)^-1 (v_Rot - C A^-1 v_Trans); Eq. 15: rddot_B = A^-1 (v_Trans - B omegadot_B).
+ * [A] and the Schur complement are symmetric positive definite: the 6x6 is the system's
+ * articulated inertia about B. */
 static int schur_solve(const double A[9], const double B[9], const double C[9], const double D[9],
                        const double vT[3], const double vR[3], double rddot[3], double omegadot[3])
 {
-    double LA[9], AiB[9], Aiv[3], S[9], rhs[3];
-    int pA[3], pS[3];
-    memcpy(LA, A, sizeof LA);
-    if (lu3(LA, pA)) return 2;
+    double fA[6], fS[6], AiB[9], Aiv[3], S[9], rhs[3];
+    if (ldl3(A, fA)) return 2;
     for (int col = 0; col < 3; ++col) {
         double x[3] = {B[col], B[3 + col], B[6 + col]};
-        lu3_solve(LA, pA, x);
+        ldl3_solve(fA, x);
         AiB[col] = x[0]; AiB[3 + col] = x[1]; AiB[6 + col] = x[2];
     }
     memcpy(Aiv, vT, sizeof Aiv);
-    lu3_solve(LA, pA, Aiv);
+    ldl3_solve(fA, Aiv);
     mm3(C, AiB, S);
     for (int k = 0; k < 9; ++k) S[k] = D[k] - S[k];
     mv3(C, Aiv, rhs);
     for (int k = 0; k < 3; ++k) rhs[k] = vR[k] - rhs[k];
-    if (lu3(S, pS)) return 2;
-    lu3_solve(S, pS, rhs);
+    if (ldl3(S, fS)) return 2;
+    ldl3_solve(fS, rhs);
     memcpy(omegadot, rhs, sizeof rhs);
     mv3(AiB, omegadot, rhs);
     for (int k = 0; k < 3; ++k) rddot[k] = Aiv[k] - rhs[k];
