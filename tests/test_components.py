@@ -10,7 +10,6 @@ NumPy reference of the recursion; trajectory-level checks are in
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
@@ -18,7 +17,7 @@ import pytest
 from kanechain import components as comp
 from kanechain import loader
 from kanechain.derivation.model import Body, Chain, Hub, Model, ModelError
-from kanechain.derivation.reference import accelerations, energy_momentum, prv_dcm, tilde
+from kanechain.derivation.reference import accelerations, chain_kinematics, energy_momentum, tilde
 
 BODY_PHYSICS = [f.name for f in dataclasses.fields(Body) if f.name != "where"]
 
@@ -164,7 +163,6 @@ def test_flexible_panel_lumps_to_the_whole_plate(n):
     # inertia of the panel about its CoM in H components, via a unit-rate probe
     I_plate_H = comp.box_inertia(m, (W, L, T))
     I_panel_B = np.zeros((3, 3))
-    from kanechain.derivation.reference import chain_kinematics
     kin = chain_kinematics(chain, np.zeros(2 * n), np.zeros(2 * n), np.zeros(3))
     for i in range(2 * n):
         d = kin.r_Sc[i] - plate_com
