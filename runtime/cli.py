@@ -52,10 +52,12 @@ class _Progress:
                 return
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.duration, unit="s(sim)", unit_scale=True, leave=False,
-                            bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
-        self.bar.n = min(t, self.duration)
-        self.bar.refresh()
+            # started late: the first second of work is in `initial`, so the rate
+            # and the time remaining come from the updates that follow
+            self.bar = tqdm(total=self.duration, initial=t, unit="s", unit_scale=True, leave=False,
+                            bar_format="{l_bar}{bar}| t = {n_fmt}/{total_fmt} s [{elapsed}<{remaining}]")
+            return
+        self.bar.update(min(t, self.duration) - self.bar.n)
 
     def close(self) -> None:
         if self.bar is not None:

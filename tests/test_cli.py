@@ -247,12 +247,12 @@ def test_progress_bar_only_after_a_second(monkeypatch, capsys):
     bars = []
 
     class FakeBar:
-        def __init__(self, **kw):
+        def __init__(self, total, initial, **kw):
             bars.append(self)
-            self.n = 0
+            self.total, self.n = total, initial
 
-        def refresh(self):
-            pass
+        def update(self, dn):
+            self.n += dn
 
         def close(self):
             self.closed = True
