@@ -11,8 +11,15 @@ $(VENV)/bin/activate:
 	$(PY) -m venv $(VENV)
 	$(VPIP) install -q --upgrade pip
 
-install: $(VENV)/bin/activate
+# Reinstall only when the package's sources changed since the last install.
+SOURCES := pyproject.toml $(shell find runtime derivation generated templates \
+	-name '*.py' -o -name '*.pyx' -o -name '*.c' -o -name '*.h' -o -name '*.jinja' 2>/dev/null)
+
+$(VENV)/.installed: $(VENV)/bin/activate $(SOURCES)
 	$(VPIP) install -q ".[test]"
+	touch $@
+
+install: $(VENV)/.installed
 
 test: install
 	$(VPY) -m pytest -q tests
