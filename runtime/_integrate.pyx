@@ -51,6 +51,7 @@ cdef extern from "integrator.h" nogil:
         double *out_aux
         double *out_ref
         double *scratch
+        double *ws
         double t
         long step, rejected, next_row
         double h
@@ -63,6 +64,7 @@ cdef extern from "integrator.h" nogil:
     int kc_sim_advance(kc_sim *s, long max_steps)
     int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot)
     void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref)
+    void kc_sim_init(kc_sim *s)
 
 AUX_N = KC_AUX_N
 DONE, MORE = KC_DONE, KC_MORE
@@ -152,6 +154,7 @@ cdef class Simulator:
         self.s.out_ref = &orf[0, 0]
         self._scratch = np.zeros(kc_sim_scratch_doubles(self.s.model, api.workspace_doubles(self.s.model)))
         self.s.scratch = &self._scratch[0]
+        kc_sim_init(&self.s)
 
     def start(self, x0):
         cdef double[::1] x = np.array(x0, dtype=float)
@@ -196,8 +199,8 @@ cdef class Simulator:
         cdot_B = np.zeros(3)
         cdef double[::1] cb = c_B, cd = cdot_B
         cdef double m
-        self.s.api.kinematics(self.s.model, &self._scratch[0], &w[0], &th[0], &thd[0])
-        self.s.api.mass_props(self.s.model, &self._scratch[0], &m, &cb[0], &cd[0])
+        self.s.api.kinematics(self.s.model, self.s.ws, &w[0], &th[0], &thd[0])
+        self.s.api.mass_props(self.s.model, self.s.ws, &m, &cb[0], &cd[0])
         return m, c_B, cdot_B
 
     @property

@@ -14,14 +14,21 @@
 int kc_sim_nx(const kc_sim *s) { return 12 + 2 * s->model->n_total; }
 
 /* scratch: kernel workspace, hinge torques, state, stage state, 7 stage
- * derivatives, the new state */
-static size_t ws_len(const kc_sim *s) { return s->api->workspace_doubles(s->model); }
-static double *scr_ws(kc_sim *s) { return s->scratch; }
-static double *scr_u(kc_sim *s) { return s->scratch + ws_len(s); }
-static double *scr_x(kc_sim *s) { return scr_u(s) + s->model->n_total; }
-static double *scr_xtmp(kc_sim *s) { return scr_x(s) + kc_sim_nx(s); }
-static double *scr_k(kc_sim *s, int i) { return scr_xtmp(s) + (size_t)(1 + i) * kc_sim_nx(s); }
-static double *scr_xnew(kc_sim *s) { return scr_k(s, 7); }
+ * derivatives, the new state; carved once by kc_sim_init */
+void kc_sim_init(kc_sim *s) {
+    size_t nx = (size_t)kc_sim_nx(s);
+    double *p = s->scratch;
+    s->ws = p;
+    p += s->api->workspace_doubles(s->model);
+    s->u = p;
+    p += s->model->n_total;
+    s->x = p;
+    p += nx;
+    s->xtmp = p;
+    p += nx;
+    for (int i = 0; i < 7; ++i, p += nx) s->k[i] = p;
+    s->xnew = p;
+}
 
 size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles) {
     size_t nx = 12 + 2 * (size_t)m->n_total;
@@ -134,7 +141,7 @@ static int derivative(kc_sim *s, double t, const double *x, double *xdot) {
     const int n = m->n_total;
     const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
     const double *theta = x + X_THETA, *theta_dot = x + X_THETA + n;
-    double *ws = scr_ws(s), *u = scr_u(s);
+    double *ws = s->ws, *u = s->u;
     double BN[9], F_B[3], L_B[3], g_N[3] = {0.0, 0.0, 0.0};
     double rddot_B[3], rddot_N[3];
 
@@ -181,7 +188,7 @@ void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *
     const int n = m->n_total;
     const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
     const double *theta = x + X_THETA, *theta_dot = x + X_THETA + n;
-    double *ws = scr_ws(s);
+    double *ws = s->ws;
     double BN[9], m_sc, c_B[3], cdot_B[3], c_N[3], cdot_N[3], T_rot, H_B[3];
 
     memcpy(x_row, x, sizeof(double) * (size_t)kc_sim_nx(s));
@@ -255,8 +262,8 @@ static void sample_controller(kc_sim *s) {
 /* classic RK4 from (t, x) over h, into xnew */
 static int rk4_step(kc_sim *s, double t, double h, const double *x, double *xnew) {
     int nx = kc_sim_nx(s), rc;
-    double *k1 = scr_k(s, 0), *k2 = scr_k(s, 1), *k3 = scr_k(s, 2), *k4 = scr_k(s, 3);
-    double *xt = scr_xtmp(s);
+    double *k1 = s->k[0], *k2 = s->k[1], *k3 = s->k[2], *k4 = s->k[3];
+    double *xt = s->xtmp;
     if ((rc = derivative(s, t, x, k1))) return rc;
     for (int i = 0; i < nx; ++i) xt[i] = x[i] + 0.5 * h * k1[i];
     if ((rc = derivative(s, t + 0.5 * h, xt, k2))) return rc;
@@ -270,7 +277,7 @@ static int rk4_step(kc_sim *s, double t, double h, const double *x, double *xnew
 
 static int advance_rk4(kc_sim *s, long max_steps) {
     int nx = kc_sim_nx(s);
-    double *x = s->x, *xnew = scr_xnew(s);
+    double *x = s->x, *xnew = s->xnew;
     long budget = max_steps;
     while (s->step < s->n_steps) {
         if (max_steps > 0 && budget-- == 0) return KC_MORE;
@@ -310,24 +317,25 @@ static const double DP_E[7] = {71.0 / 57600, 0.0, -71.0 / 16695, 71.0 / 1920, -1
 /* one trial step; returns the error norm in *err (<= 1: accept) */
 static int dopri5_step(kc_sim *s, double t, double h, double *err) {
     int nx = kc_sim_nx(s), rc;
-    double *x = s->x, *xt = scr_xtmp(s), *xnew = scr_xnew(s);
+    double *x = s->x, *xt = s->xtmp, *xnew = s->xnew;
     if (!s->k1_valid) {
-        if ((rc = derivative(s, t, x, scr_k(s, 0)))) return rc;
+        if ((rc = derivative(s, t, x, s->k[0]))) return rc;
         s->k1_valid = 1;
     }
     for (int st = 1; st < 7; ++st) {
-        for (int i = 0; i < nx; ++i) {
-            double acc = 0.0;
-            for (int j = 0; j < st; ++j) acc += DP_A[st][j] * scr_k(s, j)[i];
-            xt[i] = x[i] + h * acc;
+        memcpy(xt, x, sizeof(double) * (size_t)nx);
+        for (int j = 0; j < st; ++j) {
+            double a = h * DP_A[st][j];
+            const double *kj = s->k[j];
+            for (int i = 0; i < nx; ++i) xt[i] += a * kj[i];
         }
         if (st == 6) memcpy(xnew, xt, sizeof(double) * (size_t)nx); /* FSAL: stage 7 is at x5 */
-        if ((rc = derivative(s, t + DP_C[st] * h, xt, scr_k(s, st)))) return rc;
+        if ((rc = derivative(s, t + DP_C[st] * h, xt, s->k[st]))) return rc;
     }
     double e = 0.0;
     for (int i = 0; i < nx; ++i) {
         double d = 0.0;
-        for (int j = 0; j < 7; ++j) d += DP_E[j] * scr_k(s, j)[i];
+        for (int j = 0; j < 7; ++j) d += DP_E[j] * s->k[j][i];
         d *= h;
         double scale = s->atol + s->rtol * fmax(fabs(x[i]), fabs(xnew[i]));
         double q = fabs(d) / scale;
@@ -358,8 +366,8 @@ static int advance_dopri5(kc_sim *s, long max_steps) {
             s->h = h * (isfinite(fac) ? fmax(0.2, fmin(1.0, fac)) : 0.2);
             continue;
         }
-        memcpy(s->x, scr_xnew(s), sizeof(double) * (size_t)nx);
-        memcpy(scr_k(s, 0), scr_k(s, 6), sizeof(double) * (size_t)nx); /* FSAL */
+        memcpy(s->x, s->xnew, sizeof(double) * (size_t)nx);
+        memcpy(s->k[0], s->k[6], sizeof(double) * (size_t)nx); /* FSAL */
         s->t = clipped ? target : t + h;
         s->step++;
         double h_next = h * fmin(5.0, fmax(0.2, fac));
@@ -382,7 +390,6 @@ static int advance_dopri5(kc_sim *s, long max_steps) {
 
 int kc_sim_start(kc_sim *s, const double *x0) {
     int nx = kc_sim_nx(s);
-    s->x = scr_x(s);
     memcpy(s->x, x0, sizeof(double) * (size_t)nx);
     switch_mrp(s->x);
     s->t = 0.0;

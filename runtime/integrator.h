@@ -79,9 +79,11 @@ typedef struct kc_sim {
     /* scratch (owned by the caller, kc_sim_scratch_doubles long) */
     double *scratch;
 
+    /* pieces of scratch, set by kc_sim_init */
+    double *ws, *u, *x, *xtmp, *k[7], *xnew;
+
     /* progress (set by kc_sim_start, advanced by kc_sim_advance) */
     double t;
-    double *x;                      /* nx, inside scratch */
     long step;                      /* steps taken (accepted) */
     long rejected;
     long next_row;
@@ -94,6 +96,8 @@ typedef struct kc_sim {
 
 int kc_sim_nx(const kc_sim *s);
 size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles);
+/* after api, model and scratch are set: carve the scratch */
+void kc_sim_init(kc_sim *s);
 /* x0 copied in; records row 0. Returns 0 or an error status. */
 int kc_sim_start(kc_sim *s, const double *x0);
 /* advance by at most max_steps steps (<= 0: no limit) */
