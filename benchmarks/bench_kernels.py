@@ -21,6 +21,9 @@ Implementations (``impl`` in results.json, benchmark ``kernel-eval``):
 - ``kanechain-c-recursive``, ``kanechain-c-dense``: the generated C kernel
   (generated/kanechain_kernel.c, -O3 -march=native) timed in a C loop
   (benchmarks/cpp/kc_kernel_bench.c), solver 0 and 1;
+- ``kanechain-c-special-recursive``, ``kanechain-c-special-dense``: the
+  kernels generated for this very model (generated/kanechain_special.h: its
+  numbers and sizes compiled in), where ``make derive`` emits one for the N;
 - ``kanechain-python-recursive``, ``kanechain-python-dense``: the same
   kernels called from Python through ``kanechain.generated._kernels.Kernel``
   with preallocated outputs; the difference to the C loop at N = 1 is the
@@ -45,7 +48,7 @@ from __future__ import annotations
 import argparse
 import functools
 import os
-import shutil
+import re
 import subprocess
 import sys
 import time
@@ -119,13 +122,56 @@ def build_pinocchio(wheel_lib: bool) -> Path:
     return _build(out, cmd, [src, CPP / "timing.h"])
 
 
-def build_kernel() -> Path:
+SPECIAL_RE = re.compile(r"^int kc_(\w+)_accelerations\(", re.M)
+SPECIAL_NAME = re.compile(r"^panel_n(\d+)_(recursive|dense)$")
+
+
+def special_kernels() -> dict[str, tuple[int, str]]:
+    """Kernels specialized for the benchmarked chain, declared in
+    generated/kanechain_special.h: name -> (N, solver)."""
+    header = ROOT / "generated" / "kanechain_special.h"
+    if not header.exists():
+        return {}
+    out = {}
+    for name in SPECIAL_RE.findall(header.read_text()):
+        m = SPECIAL_NAME.match(name)
+        if m:
+            out[name] = (int(m.group(1)), m.group(2))
+    return out
+
+
+def special_table(names) -> str:
+    rows = "".join(f'    {{"{k}", kc_{k}_workspace_doubles, kc_{k}_accelerations}},\n' for k in names)
+    return ("/* written by benchmarks/bench_kernels.py: the specialized kernels by name */\n"
+            '#include "kanechain_special.h"\n'
+            "typedef int (*kc_accelerations_fn)(const kc_model *, double *, const double *, const double *,\n"
+            "    const double *, const double *, const double *, const double *, double *, double *, double *);\n"
+            "typedef struct kc_special_entry { const char *name; size_t (*workspace_doubles)(const kc_model *);\n"
+            "    kc_accelerations_fn accelerations; } kc_special_entry;\n"
+            f"const kc_special_entry kc_special_table[] = {{\n{rows}    {{0, 0, 0}}\n}};\n")
+
+
+def build_kernel(specials) -> Path:
+    """The C timing program with the general kernel and every specialized one."""
     gen = ROOT / "generated"
+    BUILD.mkdir(parents=True, exist_ok=True)
     srcs = [CPP / "kc_kernel_bench.c", gen / "kanechain_kernel.c"]
+    defines = []
+    if specials:
+        table = BUILD / "kc_special_table.c"
+        text = special_table(specials)
+        if not table.exists() or table.read_text() != text:
+            table.write_text(text)
+        srcs += [table, *(gen / f"kc_{k}.c" for k in specials)]
+        defines = ["-DKC_WITH_SPECIALS"]
     out = BUILD / "kc_kernel_bench"
     cc = os.environ.get("CC", "gcc")
-    cmd = [cc, "-std=c11", *NATIVE, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o", str(out), "-lm"]
-    return _build(out, cmd, [*srcs, gen / "kanechain_kernel.h", CPP / "timing.h"])
+    cmd = [cc, "-std=c11", *NATIVE, *defines, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o", str(out),
+           "-lm"]
+    headers = [gen / "kanechain_kernel.h", CPP / "timing.h"]
+    if specials:
+        headers.append(gen / "kanechain_special.h")
+    return _build(out, cmd, [*srcs, *headers])
 
 
 # -------------------------------------------------------------------- inputs
@@ -233,7 +279,10 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
         for convention, suffix in (("local", ""), ("world", "-world")):
             r = run_timer([exe, pin_file, args.samples, min_ns, convention])
             timed[impl + suffix] = (r, kanechain_accelerations(r["ddq"], inputs.v))
-    for impl, solver in (("kanechain-c-recursive", 0), ("kanechain-c-dense", 1)):
+    kernels = [("kanechain-c-recursive", "0"), ("kanechain-c-dense", "1")]
+    kernels += [(f"kanechain-c-special-{solver}", name)
+                for name, (size, solver) in exes.get("specials", {}).items() if size == n]
+    for impl, solver in kernels:
         if "kc" in exes:
             r = run_timer([exes["kc"], kc_file, solver, args.samples, min_ns])
             timed[impl] = (r, (r["rddot"], r["omegadot"], r["theta_ddot"]))
@@ -313,7 +362,8 @@ def main(argv=None) -> int:
 
     exes = {"pin": build_pinocchio(wheel_lib=False), "pin_wheel": build_pinocchio(wheel_lib=True)}
     if (ROOT / "generated" / "kanechain_kernel.c").exists():
-        exes["kc"] = build_kernel()
+        exes["specials"] = special_kernels()
+        exes["kc"] = build_kernel(exes["specials"])
     else:
         print("generated/kanechain_kernel.c missing (run make derive): C kernel not timed")
     try:

@@ -15,11 +15,14 @@ from .results_io import HERE, RESULTS, load
 MD = HERE / "results.md"
 BASELINE = "pinocchio-aba"
 # column order of the kernel table; impls not listed follow in name order
-KERNEL_ORDER = ["kanechain-c-recursive", "kanechain-c-dense", "pinocchio-aba-world",
+KERNEL_ORDER = ["kanechain-c-recursive", "kanechain-c-dense", "kanechain-c-special-recursive",
+                "kanechain-c-special-dense", "pinocchio-aba-world",
                 "pinocchio-aba-wheel", "pinocchio-aba-wheel-world",
                 "kanechain-python-recursive", "kanechain-python-dense", "kanechain-python-evaluate",
                 "pinocchio-python",
                 "numpy-reference"]
+C_KERNELS = ["kanechain-c-recursive", "kanechain-c-dense", "kanechain-c-special-recursive",
+             "kanechain-c-special-dense"]
 
 TARGETS = """\
 Targets of issue 3 (C-level timing, ratio to `pinocchio-aba` in the same run):
@@ -62,8 +65,8 @@ def kernel_section(rows: list[dict]) -> list[str]:
         out.append(f"| {n} | " + " | ".join(cells) + f" | {worst:.1e} |")
     out += ["", "Against the fastest Pinocchio variant of each N (whichever of the "
             "`pinocchio-aba*` rows is quickest):", "",
-            "| N | fastest Pinocchio | kanechain-c-recursive | kanechain-c-dense |",
-            "|---:|---|---:|---:|"]
+            "| N | fastest Pinocchio | " + " | ".join(C_KERNELS) + " |",
+            "|---:|---|" + "---:|" * len(C_KERNELS)]
     for n in sorted(by):
         pins = {i: r for i, r in by[n].items() if i.startswith("pinocchio-aba")}
         if not pins:
@@ -71,7 +74,7 @@ def kernel_section(rows: list[dict]) -> list[str]:
         best = min(pins, key=lambda i: pins[i]["ns_per_eval"])
         best_ns = pins[best]["ns_per_eval"]
         cells = [f"`{best}` {_ns(best_ns)}"]
-        for c in ("kanechain-c-recursive", "kanechain-c-dense"):
+        for c in C_KERNELS:
             r = by[n].get(c)
             cells.append("" if r is None else f"{r['ns_per_eval'] / best_ns:.2f}x")
         out.append(f"| {n} | " + " | ".join(cells) + " |")

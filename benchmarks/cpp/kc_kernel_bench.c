@@ -5,7 +5,10 @@
  * NumPy reference.
  *
  * usage: kc_kernel_bench MODEL.txt SOLVER SAMPLES MIN_SAMPLE_NS
- *   SOLVER: 0 recursive (KC_SOLVER_RECURSIVE), 1 dense (KC_SOLVER_DENSE)
+ *   SOLVER: 0 recursive (KC_SOLVER_RECURSIVE), 1 dense (KC_SOLVER_DENSE), or
+ *   the name of a kernel specialized for this model (generated/kanechain_special.h,
+ *   e.g. panel_n4_recursive), when built with -DKC_WITH_SPECIALS and the
+ *   table of them that benchmarks/bench_kernels.py writes (kc_special_table)
  *
  * MODEL.txt: one "key numbers..." line per kc_model array and state input
  * (keys as in kc_model and kc_accelerations). */
@@ -16,6 +19,20 @@
 
 #include "kanechain_kernel.h"
 #include "timing.h"
+
+typedef int (*kc_accelerations_fn)(const kc_model *, double *, const double *, const double *,
+                                   const double *, const double *, const double *, const double *,
+                                   double *, double *, double *);
+typedef struct kc_special_entry {
+    const char *name;
+    size_t (*workspace_doubles)(const kc_model *);
+    kc_accelerations_fn accelerations;
+} kc_special_entry;
+#ifdef KC_WITH_SPECIALS
+extern const kc_special_entry kc_special_table[];  /* ends with a NULL name */
+#else
+static const kc_special_entry kc_special_table[] = {{NULL, NULL, NULL}};
+#endif
 
 #define N_KEYS 16
 static const char *const KEYS[N_KEYS] = {
@@ -64,6 +81,7 @@ static int read_input(const char *path, input *in)
 
 typedef struct context {
     kc_model m;
+    kc_accelerations_fn accelerations;
     double *ws;
     const double *omega, *theta, *theta_dot, *F_B, *L_B, *u;
     double rddot[3], omegadot[3], *theta_ddot;
@@ -73,7 +91,7 @@ typedef struct context {
 static void eval(void *p)
 {
     context *c = (context *)p;
-    c->status |= kc_accelerations(&c->m, c->ws, c->omega, c->theta, c->theta_dot, c->F_B, c->L_B, c->u,
+    c->status |= c->accelerations(&c->m, c->ws, c->omega, c->theta, c->theta_dot, c->F_B, c->L_B, c->u,
                                   c->rddot, c->omegadot, c->theta_ddot);
 }
 
@@ -91,6 +109,7 @@ int main(int argc, char **argv)
     context c;
     kc_timing t;
     int i, n, *offset;
+    size_t ws_doubles;
     if (argc != 5) {
         fprintf(stderr, "usage: %s MODEL.txt SOLVER SAMPLES MIN_SAMPLE_NS\n", argv[0]);
         return 2;
@@ -112,13 +131,23 @@ int main(int argc, char **argv)
     c.m.s_hat_S = in.val[9];
     c.m.dcm_S0P = in.val[10];
     c.m.locked = NULL;
+    c.accelerations = kc_accelerations;
     c.m.solver = atoi(argv[2]);
+    ws_doubles = kc_workspace_doubles(&c.m);
+    if (strcmp(argv[2], "0") != 0 && strcmp(argv[2], "1") != 0) {
+        const kc_special_entry *e = kc_special_table;
+        while (e->name && strcmp(e->name, argv[2]) != 0) ++e;
+        if (!e->name) { fprintf(stderr, "no solver or specialized kernel named %s\n", argv[2]); return 2; }
+        c.accelerations = e->accelerations;
+        c.m.solver = 0;
+        ws_doubles = e->workspace_doubles(NULL);
+    }
     if (in.len[5] != n || in.len[6] != 9 * n || in.len[12] != n || in.len[13] != n || in.len[15] != n
         || in.len[14] != 6) {
         fprintf(stderr, "%s: array lengths do not match n_total = %d\n", argv[1], n);
         return 1;
     }
-    c.ws = malloc(sizeof(double) * (kc_workspace_doubles(&c.m) + 1));
+    c.ws = malloc(sizeof(double) * (ws_doubles + 1));
     c.omega = in.val[11];
     c.theta = in.val[12];
     c.theta_dot = in.val[13];
