@@ -35,8 +35,12 @@ derive: $(VENV)/bin/activate
 	$(VPIP) install -q jinja2 numpy sympy
 	$(VPY) -m templates.render generated
 
-bench: $(VENV)/bin/activate
+# the bench extra (Pinocchio, Basilisk, Eigen headers) on top of the test install
+$(VENV)/.bench-installed: $(VENV)/.installed
 	$(VPIP) install -q ".[bench]"
+	touch $@
+
+bench: $(VENV)/.bench-installed
 	$(VPY) -m benchmarks.bench_kernels
 	$(VPY) -m benchmarks.basilisk_step
 	$(VPY) -m benchmarks.report
