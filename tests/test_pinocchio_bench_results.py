@@ -1,0 +1,45 @@
+"""The benchmark's results file: several scripts merge rows into one
+results.json in one `make bench` run, and results.md is rendered from it.
+No timing here (speed is measured by `make bench`, not by tests)."""
+
+from __future__ import annotations
+
+import json
+
+from benchmarks.report import render
+from benchmarks.results_io import merge_rows
+
+
+def kernel_row(impl, n, ns, diff=1e-15):
+    return dict(benchmark="kernel-eval", impl=impl, n=n, ns_per_eval=ns,
+                rel_diff_vs_pinocchio_aba=diff)
+
+
+def test_merge_replaces_own_rows_and_keeps_others(tmp_path):
+    path = tmp_path / "results.json"
+    basilisk = dict(benchmark="rk4-step", impl="basilisk-run", n=4, ns_per_step=123.0)
+    merge_rows([basilisk], path)
+    merge_rows([kernel_row("pinocchio-aba", 1, 600.0), kernel_row("kanechain-c-recursive", 1, 200.0)], path)
+    merge_rows([kernel_row("kanechain-c-recursive", 1, 180.0)], path, kernel_bench_setup={"flags": "-O3"})
+    data = json.loads(path.read_text())
+    assert data["cpu"]
+    assert data["kernel_bench_setup"] == {"flags": "-O3"}
+    rows = {(r["benchmark"], r["impl"], r["n"]): r for r in data["rows"]}
+    assert len(data["rows"]) == 3
+    assert rows[("rk4-step", "basilisk-run", 4)] == basilisk
+    assert rows[("kernel-eval", "kanechain-c-recursive", 1)]["ns_per_eval"] == 180.0
+    assert rows[("kernel-eval", "pinocchio-aba", 1)]["ns_per_eval"] == 600.0
+
+
+def test_report_ratios_and_targets(tmp_path):
+    path = tmp_path / "results.json"
+    merge_rows([kernel_row("pinocchio-aba", 1, 600.0), kernel_row("kanechain-c-recursive", 1, 180.0),
+                kernel_row("kanechain-c-dense", 1, 420.0, diff=3e-12),
+                kernel_row("pinocchio-aba", 64, 20000.0), kernel_row("kanechain-c-recursive", 64, 12000.0),
+                dict(benchmark="rk4-step", impl="basilisk-run", n=4, ns_per_step=5e4)], path)
+    md = render(path)
+    assert "| 1 | 600 ns | 180 ns (0.30x) | 420 ns (0.70x) | 3.0e-12 |" in md
+    assert "| 64 | 20.0 us | 12.0 us (0.60x) |  | 1.0e-15 |" in md
+    assert "recursive: worst ratio 0.60x (misses <= 0.5x)" in md
+    assert "dense, N <= 16: worst ratio 0.70x (misses <= 0.6x)" in md
+    assert "## rk4-step" in md and "basilisk-run" in md
