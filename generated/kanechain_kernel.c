@@ -75,6 +75,7 @@
 #define DCM_S0P(i) (m->dcm_S0P + 9 * (i))
 #define LOCKED(i) (m->locked != NULL && m->locked[(i)])
 #define SOLVER (m->solver)
+#define KC_UNROLL
 
 /* ---- 3-vectors and row-major 3x3 matrices ---- */
 static inline double dot3(const double a[3], const double b[3])
@@ -187,6 +188,7 @@ void kc_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3],
         double rpp_P[3] = {0.0, 0.0, 0.0};      /* r''_{S_{i-1}/B} at theta'' = 0 */
         double omega_PB[3] = {0.0, 0.0, 0.0};   /* omega_{S_{i-1}/B} */
         double alpha_PB[3] = {0.0, 0.0, 0.0};   /* B-frame derivative of omega_{S_{i-1}/B} at theta'' = 0 */
+        KC_UNROLL
         for (int i = CHAIN_OFFSET(c); i < CHAIN_OFFSET(c + 1); ++i) {
             double *b = KC_BODY(ws, i);
             double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *r_Sc = b + KC_BODY_R_SC;
@@ -361,6 +363,7 @@ static int chain_articulated(const kc_model *m, double *ws, int c, double J0[9],
 {
     double J[9] = {0}, H[9] = {0}, M[9] = {0}, n[3] = {0}, f[3] = {0};
     const int first = CHAIN_OFFSET(c);
+    KC_UNROLL
     for (int i = CHAIN_OFFSET(c + 1) - 1; i >= first; --i) {
         double *b = KC_BODY(ws, i);
         const double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *r_Sc = b + KC_BODY_R_SC;
@@ -416,6 +419,7 @@ static void chain_outward(const kc_model *m, const double *ws, int c, const doub
     double al[3], a[3], r_P[3] = {0.0, 0.0, 0.0};   /* angular acceleration, acceleration of the hinge */
     memcpy(al, omegadot, sizeof al);
     memcpy(a, rddot, sizeof a);
+    KC_UNROLL
     for (int i = CHAIN_OFFSET(c), j = 0; i < CHAIN_OFFSET(c + 1); ++i, ++j) {
         const double *b = KC_BODY(ws, i);
         const double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *U = b + KC_BODY_ART_U;
@@ -444,6 +448,7 @@ static void chain_composite(const kc_model *m, double *ws, int c, double *abc, s
     double mc = 0.0, h[3] = {0}, J[9] = {0}, F[3] = {0}, N[3] = {0};
     const int first = CHAIN_OFFSET(c);
     const int last = CHAIN_OFFSET(c + 1) - 1;
+    KC_UNROLL
     for (int i = last; i >= first; --i) {
         double *b = KC_BODY(ws, i), *row = abc + ld * (size_t)(i - first);
         const double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *r_Sc = b + KC_BODY_R_SC;

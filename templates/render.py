@@ -15,12 +15,13 @@ from pathlib import Path
 
 import jinja2
 
-from . import api, layout
+from . import api, layout, specializations
 
 GENERATOR_VERSION = "kanechain-codegen 1"
 TEMPLATE_DIR = Path(__file__).resolve().parent
 CAPSULE_NAME = "kanechain.kc_api"
 HEADER = "kanechain_kernel.h"
+SPECIAL_HEADER = "kanechain_special.h"
 
 
 def environment() -> jinja2.Environment:
@@ -51,16 +52,28 @@ def generic_kernel_data() -> dict:
     )
 
 
+def special_kernel_data(sp: specializations.Special) -> dict:
+    """Context of a kernel specialized for one model: same structure, constants in place of kc_model."""
+    data = generic_kernel_data()
+    data.update(prefix=f"kc_{sp.name}_", header=SPECIAL_HEADER, spec=specializations.model_constants(sp))
+    return data
+
+
 def outputs() -> dict[str, str]:
     """File name in generated/ -> text."""
     env = environment()
     data = generic_kernel_data()
+    kernel_c = env.get_template("kanechain_kernel.c.jinja")
     files = {
-        "kanechain_kernel.h": env.get_template("kanechain_kernel.h.jinja").render(data),
-        "kanechain_kernel.c": env.get_template("kanechain_kernel.c.jinja").render(
-            data, template_name="kanechain_kernel.c.jinja"),
+        HEADER: env.get_template("kanechain_kernel.h.jinja").render(data),
+        "kanechain_kernel.c": kernel_c.render(data, template_name="kanechain_kernel.c.jinja"),
         "_kernels.pyx": env.get_template("_kernels.pyx.jinja").render(data),
     }
+    specials = specializations.specials()
+    files[SPECIAL_HEADER] = env.get_template("kanechain_special.h.jinja").render(data, specials=specials)
+    for sp in specials:
+        files[f"kc_{sp.name}.c"] = kernel_c.render(
+            special_kernel_data(sp), template_name="kanechain_kernel.c.jinja (with special_model.c.jinja)")
     return files
 
 
