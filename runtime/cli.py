@@ -65,10 +65,14 @@ class _Progress:
 
 
 def _simulate(path: str, quiet: bool):
+    from .advice import step_warning
     from .integrate import run
     from .loader import load
 
     scenario = load(path)
+    warn = step_warning(scenario)
+    if warn:
+        print(f"kanechain: {warn}", file=sys.stderr)
     progress = _Progress(scenario.simulation.duration, enabled=not quiet and sys.stderr.isatty())
     try:
         traj = run(scenario, progress=progress)
