@@ -200,7 +200,8 @@ def test_integration_failure_exits_1_and_writes_nothing(tmp_path, capsys):
     p.write_text(SPEC_STYLE.replace("c = 100.0\n", "").replace("k = 500.0", "k = 1e9"))
     out = tmp_path / "o.npz"
     assert main(["run", str(p), "-o", str(out)]) == 1
-    err = capsys.readouterr().err
+    warning, err = capsys.readouterr().err.strip().splitlines()
+    assert warning.startswith("kanechain: warning: dt = 0.2 s is coarse") and "RK4 is likely unstable" in warning
     # the blow-up shows as a non-finite state or as the NaN that breaks a factorization
     assert err.startswith("kanechain: at t = ") and ("NaN or infinite" in err or "could not be factored" in err)
     assert sorted(q.name for q in tmp_path.iterdir()) == ["stiff.toml"]
