@@ -99,8 +99,12 @@ cdef class Kernel:
     cdef readonly tuple offsets
     cdef object _keep           # the arrays the struct points into
     cdef double[::1] _ws
-    cdef object _zeros_3, _zeros_n, _bound
-    cdef double *_bound_ptr[9]
+    cdef object _zeros_3, _zeros_n
+    cdef bint _bound
+    cdef Py_buffer _views[9]    # argument buffers held from the last call, slot by slot
+    cdef bint _held[9]
+    cdef double *_ptr[9]
+    cdef list _objs
 
     def __init__(self, model, solver="recursive"):
         if solver not in SOLVERS:
@@ -147,7 +151,8 @@ cdef class Kernel:
         self._ws = np.zeros(kc_workspace_doubles(&self.m), dtype=np.float64)
         self._zeros_3 = np.zeros(3)
         self._zeros_n = np.zeros(n)
-        self._bound = None
+        self._bound = False
+        self._objs = [None] * 9
 
     def model_ptr(self):
         """Address of the kc_model this kernel owns (valid while the Kernel lives)."""
@@ -174,14 +179,34 @@ cdef class Kernel:
                 "effector mass matrix M_theta is not positive definite" if status == 1
                 else "hub system of Eq. 13 is singular")
 
+    cdef int _hold(self, int j, object a) except -1:
+        """Point argument slot j at array a.  The buffer stays exported (the array can be neither
+        freed nor resized) until another array takes the slot, so a call with the same arrays as
+        the last one costs nine identity checks."""
+        if self._held[j]:
+            if a is self._objs[j]:
+                return 0
+            PyBuffer_Release(&self._views[j])
+            self._held[j] = False
+            self._objs[j] = None
+        self._ptr[j] = _acquire(a, &self._views[j], self.n_total if _LENGTH_IS_N[j] else 3, j >= 6,
+                                _ARG_NAMES[j])
+        self._held[j] = True
+        self._objs[j] = a
+        return 0
+
+    def __dealloc__(self):
+        cdef int j
+        for j in range(9):
+            if self._held[j]:
+                PyBuffer_Release(&self._views[j])
+                self._held[j] = False
+
     def accelerations(self, omega, theta, theta_dot, u=None, F_B=None, L_B=None,
                       rddot_out=None, omegadot_out=None, theta_ddot_out=None):
         """(rddot_BN_B, omegadot_BN_B, theta_ddot) for float64 1-d contiguous arrays; written into
         the out arrays when given (then nothing is allocated).  u, F_B, L_B default to zero."""
-        cdef Py_ssize_t n = self.n_total
-        cdef Py_buffer views[9]
-        cdef double *p[9]
-        cdef int got = 0, status = 0, j
+        cdef int status
         if u is None:
             u = self._zeros_n
         if F_B is None:
@@ -193,38 +218,37 @@ cdef class Kernel:
         if omegadot_out is None:
             omegadot_out = np.empty(3)
         if theta_ddot_out is None:
-            theta_ddot_out = np.empty(n)
-        args = (omega, theta, theta_dot, u, F_B, L_B, rddot_out, omegadot_out, theta_ddot_out)
-        try:
-            for j in range(9):
-                p[j] = _acquire(args[j], &views[j], n if _LENGTH_IS_N[j] else 3, j >= 6, _ARG_NAMES[j])
-                got += 1
-            status = self._call(p)
-        finally:
-            for j in range(got):
-                PyBuffer_Release(&views[j])
-        self._check(status)
+            theta_ddot_out = np.empty(self.n_total)
+        self._hold(0, omega)
+        self._hold(1, theta)
+        self._hold(2, theta_dot)
+        self._hold(3, u)
+        self._hold(4, F_B)
+        self._hold(5, L_B)
+        self._hold(6, rddot_out)
+        self._hold(7, omegadot_out)
+        self._hold(8, theta_ddot_out)
+        status = self._call(self._ptr)
+        if status:
+            self._check(status)
         return rddot_out, omegadot_out, theta_ddot_out
 
     def bind(self, omega, theta, theta_dot, u, F_B, L_B, rddot_out, omegadot_out, theta_ddot_out):
-        """Fix the arrays ``evaluate()`` reads and writes (kept alive by the kernel): the
-        lowest-overhead way to call the kernel repeatedly from Python."""
+        """Fix the arrays ``evaluate()`` reads and writes: the lowest-overhead way to call the
+        kernel repeatedly from Python (write the state into the bound input arrays in place)."""
         args = (omega, theta, theta_dot, u, F_B, L_B, rddot_out, omegadot_out, theta_ddot_out)
-        cdef Py_buffer view
         cdef int j
         for j in range(9):
-            self._bound_ptr[j] = _acquire(args[j], &view, self.n_total if _LENGTH_IS_N[j] else 3, j >= 6,
-                                          _ARG_NAMES[j])
-            PyBuffer_Release(&view)   # the references below keep the memory alive
-        self._bound = args
+            self._hold(j, args[j])
+        self._bound = True
 
     def evaluate(self):
-        """``accelerations`` on the arrays given to ``bind``, results into its out arrays."""
-        cdef double **p = self._bound_ptr
+        """``accelerations`` on the arrays of the last ``bind`` (or ``accelerations``) call,
+        results into its out arrays."""
         cdef int status
-        if self._bound is None:
+        if not self._bound:
             raise RuntimeError("call bind(...) first")
-        status = self._call(p)
+        status = self._call(self._ptr)
         if status:
             self._check(status)
 
