@@ -260,13 +260,26 @@ RUNTIME_CASES = ["n1-60s", "n4-orbit", "2chains-3-5-loads", "n8-gravity-C", "n16
                  "2chains-2-16", "2chains-locked"]
 
 
-@pytest.mark.parametrize("case", RUNTIME_CASES)
+def _panel_scenario():
+    """The benchmark's 16-DOF flexible panel over 20 s: axis-aligned, symmetric
+    numbers, the structured case random models miss.  (An early kernel's 3x3
+    pivoted LU mixed two row-swap conventions and went wrong, by 4e-5 in
+    theta_ddot, only while this panel passed t = 9.4..11.3 s.)"""
+    from kanechain.scenario import HubState as KcHubState, Scenario, Simulation
+
+    from benchmarks.panel import HUB_OMEGA, panel_model
+
+    return Scenario(model=panel_model(16), simulation=Simulation(duration=20.0, dt=0.01, output_dt=0.1),
+                    hub_state=KcHubState(omega_BN_B=HUB_OMEGA), name="panel 16")
+
+
+@pytest.mark.parametrize("case", RUNTIME_CASES + ["panel16"])
 def test_basilisk_matches_kanechain_runtime(case):
     from kanechain.integrate import run
 
     from benchmarks.basilisk_model import from_scenario
 
-    scenario = _runtime_scenario(**_runtime_cases()[case])
+    scenario = _panel_scenario() if case == "panel16" else _runtime_scenario(**_runtime_cases()[case])
     sim = scenario.simulation
     traj = run(scenario)
     model, hub, loads = from_scenario(scenario)
