@@ -9,6 +9,7 @@ or writes alive, and releases the GIL while it integrates.
 
 from cpython.pycapsule cimport PyCapsule_GetPointer
 from libc.stdint cimport uintptr_t
+from posix.time cimport clock_gettime, timespec, CLOCK_MONOTONIC
 
 import numpy as np
 
@@ -16,9 +17,12 @@ cdef extern from "integrator.h" nogil:
     ctypedef struct kc_model:
         int n_total
     ctypedef struct kc_api:
-        size_t (*workspace_doubles)(const kc_model *)
-        void (*kinematics)(const kc_model *, double *, const double *, const double *, const double *)
-        void (*mass_props)(const kc_model *, const double *, double *, double *, double *)
+        size_t (*workspace_doubles)(const kc_model *) noexcept nogil
+        void (*kinematics)(const kc_model *, double *, const double *, const double *,
+                           const double *) noexcept nogil
+        void (*mass_props)(const kc_model *, const double *, double *, double *, double *) noexcept nogil
+        int (*dynamics)(const kc_model *, double *, const double *, const double *, const double *,
+                        double *, double *, double *) noexcept nogil
     ctypedef struct kc_hinges:
         const double *k
         const double *c
@@ -52,6 +56,7 @@ cdef extern from "integrator.h" nogil:
         double *out_ref
         double *scratch
         double *ws
+        double *u
         double t
         long step, rejected, next_row
         double h
@@ -202,6 +207,32 @@ cdef class Simulator:
         self.s.api.kinematics(self.s.model, self.s.ws, &w[0], &th[0], &thd[0])
         self.s.api.mass_props(self.s.model, self.s.ws, &m, &cb[0], &cd[0])
         return m, c_B, cdot_B
+
+    def time_stage(self, double t, x, long reps):
+        """(seconds per kernel call, seconds per full stage) at (t, x), timed in C
+        over reps calls each: the loop's own cost per stage is the difference."""
+        cdef double[::1] xv = np.array(x, dtype=float)
+        out = np.zeros(self.nx)
+        cdef double[::1] o = out
+        cdef int n = self.n_total
+        cdef double z[3]
+        cdef double r[3]
+        cdef double w[3]
+        z[0] = z[1] = z[2] = 0.0
+        cdef timespec a, b, c
+        cdef long i
+        with nogil:
+            clock_gettime(CLOCK_MONOTONIC, &a)
+            for i in range(reps):
+                self.s.api.kinematics(self.s.model, self.s.ws, &xv[9], &xv[12], &xv[12 + n])
+                self.s.api.dynamics(self.s.model, self.s.ws, z, z, self.s.u, r, w, &o[12 + n])
+            clock_gettime(CLOCK_MONOTONIC, &b)
+            for i in range(reps):
+                kc_sim_derivative(&self.s, t, &xv[0], &o[0])
+            clock_gettime(CLOCK_MONOTONIC, &c)
+        kernel = (b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec)
+        stage = (c.tv_sec - b.tv_sec) + 1e-9 * (c.tv_nsec - b.tv_nsec)
+        return kernel / reps, stage / reps
 
     @property
     def t(self):
