@@ -12,9 +12,10 @@ figure is the median over the pieces (and over ``--repeats`` runs).
 
 Whole process: a 15 s, dt = 1e-3 run of the 16-DOF panel from one scenario
 file, ``benchmarks/basilisk_script.py`` against ``kanechain run``, median wall
-time over ``--repeats`` processes.  Before timing, the script's output is
-checked against ``basilisk_model`` on a short run, so the baseline integrates
-the model it claims to.
+time over ``--process-repeats`` processes.  Before timing, the script's output
+is checked against ``basilisk_model`` on a short run, so the baseline
+integrates the model it claims to; after, the two trajectory files are
+compared (<= 1e-9), so both processes did the same work.
 
 Rows are merged into ``benchmarks/results.json`` (``{"cpu": ..., "rows": [...]}``),
 replacing earlier rows of the same benchmark, impl and n: impl ``basilisk-run``
@@ -25,9 +26,6 @@ and ``kanechain-run``; per-step rows carry ``ns_per_step``, whole-process rows
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import shutil
 import statistics
 import subprocess
@@ -40,20 +38,10 @@ import numpy as np
 
 from .basilisk_model import HubState, build_basilisk, run_basilisk
 from .panel import HUB_OMEGA, panel_model, panel_scenario_toml
+from .results_io import RESULTS, merge_rows
 
 HERE = Path(__file__).resolve().parent
-RESULTS = HERE / "results.json"
 CHUNKS = 10
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def basilisk_ns_per_step(n: int, dt: float, duration: float, repeats: int) -> list[float]:
@@ -73,14 +61,35 @@ def basilisk_ns_per_step(n: int, dt: float, duration: float, repeats: int) -> li
     return samples
 
 
-def kanechain_ns_per_step(n: int, dt: float, duration: float, repeats: int) -> list[float] | None:
-    """The same measurement through kanechain's compiled integrator, or None
-    while the runtime does not provide it."""
-    try:
-        from . import kanechain_step  # the runtime side, once it exists
-    except ImportError:
-        return None
-    return kanechain_step.ns_per_step(panel_model(n), HUB_OMEGA, dt, duration, repeats, CHUNKS)
+def kanechain_ns_per_step(n: int, dt: float, duration: float, repeats: int) -> list[float]:
+    """The same measurement through kanechain's compiled loop: build and start
+    (not timed), then ``advance`` piece by piece.  A row is recorded once per
+    piece only, like Basilisk's run without recorders."""
+    from kanechain.integrate import build, initial_state
+    from kanechain.scenario import HubState as KcHubState, Scenario, Simulation
+
+    steps = int(round(duration / dt))
+    piece = max(1, steps // CHUNKS)
+    scenario = Scenario(model=panel_model(n),
+                        simulation=Simulation(duration=steps * dt, dt=dt, output_dt=piece * dt),
+                        hub_state=KcHubState(omega_BN_B=HUB_OMEGA), name=f"panel {n}")
+    samples = []
+    for _ in range(repeats):
+        sm = build(scenario)
+        if sm.start(initial_state(scenario, sm.mass_props)) != 0:
+            raise RuntimeError("kanechain: the loop refused the initial state")
+        done = 0
+        while done < steps:
+            k = min(piece, steps - done)
+            t0 = time.perf_counter_ns()
+            rc = sm.advance(k)
+            samples.append((time.perf_counter_ns() - t0) / k)
+            done += k
+            if rc < 0:
+                raise RuntimeError(f"kanechain: integration failed (status {rc})")
+        if sm.steps != steps:
+            raise RuntimeError(f"kanechain took {sm.steps} steps, expected {steps}")
+    return samples
 
 
 def check_script_matches_model(python: str, folder: Path) -> float:
@@ -109,23 +118,6 @@ def wall_times(cmd: list[str], repeats: int) -> list[float]:
     return out
 
 
-def merge_rows(rows: list[dict], path: Path = RESULTS) -> None:
-    """Replace rows with the same (benchmark, impl, n); keep everyone else's."""
-    data = {"cpu": cpu_model(), "rows": []}
-    if path.exists():
-        data = json.loads(path.read_text())
-        data.setdefault("rows", [])
-    key = lambda r: (r.get("benchmark"), r.get("impl"), r.get("n"))
-    new = {key(r) for r in rows}
-    data["rows"] = [r for r in data["rows"] if key(r) not in new] + rows
-    data["cpu"] = cpu_model()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".json")
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, path)
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="Basilisk vs kanechain: RK4 step cost and whole-process time")
     ap.add_argument("--sizes", type=int, nargs="+", default=[4, 16, 64])
@@ -152,15 +144,12 @@ def main(argv=None) -> int:
                    samples=len(s), dt=dt, duration=args.duration, basilisk=bsk_version)
         rows.append(row)
         k = kanechain_ns_per_step(n, dt, args.duration, args.repeats)
-        if k is None:
-            print(f"kanechain-run  n = {n:3d}: not measured (kanechain runtime not available yet)")
-        else:
-            kmed = statistics.median(k)
-            rows.append(dict(benchmark="rk4-step", impl="kanechain-run", n=n, ns_per_step=kmed,
-                             samples=len(k), dt=dt, duration=args.duration,
-                             speedup_vs_basilisk=med / kmed))
-            print(f"kanechain-run  n = {n:3d}: {kmed / 1e3:10.2f} us per RK4 step, "
-                  f"{med / kmed:.1f}x faster than Basilisk")
+        kmed = statistics.median(k)
+        rows.append(dict(benchmark="rk4-step", impl="kanechain-run", n=n, ns_per_step=kmed,
+                         samples=len(k), dt=dt, duration=args.duration,
+                         speedup_vs_basilisk=med / kmed))
+        print(f"kanechain-run  n = {n:3d}: {kmed / 1e3:10.2f} us per RK4 step, "
+              f"{med / kmed:.1f}x faster than Basilisk")
 
     python = sys.executable
     with tempfile.TemporaryDirectory() as tmp:
@@ -189,7 +178,13 @@ def main(argv=None) -> int:
                 print(f"kanechain-run  whole process: `kanechain run` failed ({exc.returncode})")
             else:
                 kmed = statistics.median(kw)
-                print(f"kanechain-run  whole process: {kmed:.3f} s, {bmed / kmed:.1f}x faster than Basilisk")
+                a, b = np.load(folder / "kc.npz"), np.load(folder / "bsk.npz")
+                diff = max(float(np.abs(a[k] - b[k]).max())
+                           for k in ("t", "r_BN_N", "sigma_BN", "omega_BN_B", "theta", "theta_dot"))
+                print(f"kanechain-run  whole process: {kmed:.3f} s, {bmed / kmed:.1f}x faster than Basilisk "
+                      f"(trajectories agree to {diff:.1e})")
+                if diff > 1e-9:
+                    raise RuntimeError(f"kanechain run and the Basilisk script disagree by {diff:.3g}")
                 rows.append(dict(benchmark="whole-process", impl="kanechain-run", n=n, wall_s=kmed,
                                  runs=len(kw), dt=pdt, duration=args.process_duration,
                                  speedup_vs_basilisk=bmed / kmed))
