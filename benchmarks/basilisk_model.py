@@ -167,6 +167,10 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
 
     keep, effectors = [], []
     for chain in model.chains:
+        if chain.bodies[-1].mass <= 0.0:
+            # kanechain accepts a massless tip with inertia; Basilisk's Reset refuses it
+            raise ValueError(f"{chain.bodies[-1].where}: Basilisk needs the last body of a chain "
+                             "to have mass")
         eff = sbnd.SpinningBodyNDOFStateEffector()
         tag = f"kc{next(_names)}_{chain.name}"
         eff.ModelTag = tag
