@@ -287,3 +287,28 @@ def test_hub_only_scenario_runs():
     assert traj.theta.shape == (101, 0)
     H = traj.H_rot_N
     assert np.max(np.abs(H - H[0])) <= 1e-12 * np.linalg.norm(H[0])
+
+
+def test_dopri5_samples_a_held_controller_on_its_grid():
+    """dopri5 clips its steps to the controller's sample times: the result
+    equals a fine RK4 run with the same hold."""
+    kw = dict(gravity=False, duration=3.0, output_dt=0.25, inputs=True)
+    ctrl = MrpPD(sigma_RN=[0.2, -0.1, 0.3], T=4.0, xi=0.9, period=0.5)
+    a = replace(random_scenario(17, (2, 1), dt=0.05, integrator="dopri5", rtol=1e-11, atol=1e-13, **kw),
+                controller=ctrl)
+    b = replace(random_scenario(17, (2, 1), dt=1e-3, **kw), controller=ctrl)
+    ta, tb = run(a), run(b)
+    np.testing.assert_array_equal(ta.t, tb.t)
+    for k in range(0, len(ta.t) - 1, 2):  # rows at 0, 0.5, 1.0 ...: a new sample each
+        np.testing.assert_array_equal(ta.L_ctrl_B[k], ta.L_ctrl_B[k + 1])
+    assert np.max(np.abs(ta.L_ctrl_B - tb.L_ctrl_B)) < 1e-7 * np.max(np.abs(tb.L_ctrl_B))
+    assert np.max(np.abs(ta.omega_BN_B - tb.omega_BN_B)) < 1e-9
+    assert np.max(np.abs(ta.theta - tb.theta)) < 1e-8
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "dopri5"])
+def test_duration_shorter_than_output_dt_records_start_and_end(integrator):
+    sc = random_scenario(18, (2,), gravity=False, duration=0.3, dt=0.1, output_dt=0.5, integrator=integrator)
+    traj = run(sc)
+    np.testing.assert_array_equal(traj.t, [0.0, 0.3])
+    assert traj.theta.shape == (2, 2)
