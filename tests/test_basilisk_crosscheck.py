@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from kanechain.derivation.model import Body, Chain, Hub, Model
-from kanechain.derivation.reference import accelerations, energy_momentum, mrp_rate, mrp_to_dcm, tilde
+from kanechain.derivation.reference import accelerations, energy_momentum, mrp_rate, mrp_to_dcm
 
 from benchmarks.basilisk_model import HubState, Loads, run_basilisk
 
