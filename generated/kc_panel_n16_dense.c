@@ -55,8 +55,8 @@
 #define KC_BODY_G 51  /* 3: -(sum_{j>=i} m_j [r~_{Sc_j/S_i}]) s_i = -A*_i (Eqs. 49, 52, 53, 56) */
 #define KC_BODY_H 54  /* 3: (sum_{j>=i} [I_j] - m_j [r~_{Sc_j/B}][r~_{Sc_j/S_i}]) s_i = -B*_i (Eqs. 50, 54, 55, 57) */
 #define KC_BODY_Q 57  /* 3: (inertia of bodies i..N about S_i) s_i (Eq. 48) */
-#define KC_BODY_X 60  /* 7: row i of [A_theta B_theta C_theta] (Eq. 12) */
-#define KC_BODY_DOUBLES 67
+#define KC_BODY_X 60  /* 8: row i of [A_theta B_theta C_theta], and a zero padding the row to 8 (Eq. 12) */
+#define KC_BODY_DOUBLES 68
 
 #define KC_BODY(ws, i) ((ws) + KC_HUB_DOUBLES + (size_t)(i) * KC_BODY_DOUBLES)
 
@@ -512,7 +512,7 @@ static void chain_composite(const kc_model *m, double *ws, int c, double *abc, s
 }
 
 /* Eq. 48 from the composites: for n >= i, M_{n,i} = s_n^T (J_n - [h_n~][r~_{S_n/S_i}]) s_i
- * = Q_n . s_i - G_n . (r_{S_n/S_i} x s_i); lower triangle (full if both_halves) */
+ * = Q_n . s_i - G_n . (r_{S_n/S_i} x s_i); into the upper triangle (both halves if asked) */
 static void chain_mass_matrix(const kc_model *m, const double *ws, int c, double *M, int both_halves)
 {
     const int first = CHAIN_OFFSET(c), n = CHAIN_OFFSET(c + 1) - first;
@@ -524,50 +524,54 @@ static void chain_mass_matrix(const kc_model *m, const double *ws, int c, double
             double d[3], ds[3];
             for (int t = 0; t < 3; ++t) d[t] = r_Sa[t] - r_Sk[t];
             cross3(d, sk, ds);
-            M[(size_t)a * n + k] = dot3(q, sk) - dot3(g, ds);
-            if (both_halves) M[(size_t)k * n + a] = M[(size_t)a * n + k];
+            M[(size_t)k * n + a] = dot3(q, sk) - dot3(g, ds);
+            if (both_halves) M[(size_t)a * n + k] = M[(size_t)k * n + a];
         }
     }
 }
 
-/* In-place Cholesky M = L L^T of the lower triangle; 1 if M is not positive definite */
+/* In-place Cholesky M = U^T U of the upper triangle (row-major); right-looking, so the inner
+ * loop is a contiguous row update the compiler vectorizes.  1 if M is not positive definite. */
 static int cholesky(double *M, int n)
 {
-    for (int j = 0; j < n; ++j) {
-        double d = M[(size_t)j * n + j];
-        for (int k = 0; k < j; ++k) d -= M[(size_t)j * n + k] * M[(size_t)j * n + k];
-        if (!(d > 0.0)) return 1;
-        const double ljj = sqrt(d), inv = 1.0 / ljj;
-        M[(size_t)j * n + j] = ljj;
-        for (int i = j + 1; i < n; ++i) {
-            double x = M[(size_t)i * n + j];
-            for (int k = 0; k < j; ++k) x -= M[(size_t)i * n + k] * M[(size_t)j * n + k];
-            M[(size_t)i * n + j] = x * inv;
+    for (int k = 0; k < n; ++k) {
+        double *rk = M + (size_t)k * n;
+        if (!(rk[k] > 0.0)) return 1;
+        const double ukk = sqrt(rk[k]), inv = 1.0 / ukk;
+        rk[k] = ukk;
+        for (int j = k + 1; j < n; ++j) rk[j] *= inv;
+        for (int i = k + 1; i < n; ++i) {
+            double *ri = M + (size_t)i * n;
+            const double f = rk[i];
+            for (int j = i; j < n; ++j) ri[j] -= f * rk[j];
         }
     }
     return 0;
 }
 
-/* X <- (L L^T)^-1 X for the n x 7 right-hand sides X (row stride ld) */
-static void cholesky_solve7(const double *L, int n, double *X, size_t ld)
+/* X <- (U^T U)^-1 X for n rows of KC_RHS right-hand sides (row stride ld) */
+#define KC_RHS 8  /* the 7 of [A* B* C*], padded to a multiple of the vector width */
+static void cholesky_solve(const double *U, int n, double *X, size_t ld)
 {
-    for (int i = 0; i < n; ++i) {
-        double *xi = X + ld * (size_t)i;
-        for (int k = 0; k < i; ++k) {
-            const double l = L[(size_t)i * n + k], *xk = X + ld * (size_t)k;
-            for (int c = 0; c < 7; ++c) xi[c] -= l * xk[c];
+    for (int k = 0; k < n; ++k) {                   /* U^T y = x */
+        const double *uk = U + (size_t)k * n, inv = 1.0 / uk[k];
+        double *xk = X + ld * (size_t)k;
+        for (int c = 0; c < KC_RHS; ++c) xk[c] *= inv;
+        for (int i = k + 1; i < n; ++i) {
+            double *xi = X + ld * (size_t)i;
+            const double f = uk[i];
+            for (int c = 0; c < KC_RHS; ++c) xi[c] -= f * xk[c];
         }
-        const double inv = 1.0 / L[(size_t)i * n + i];
-        for (int c = 0; c < 7; ++c) xi[c] *= inv;
     }
-    for (int i = n - 1; i >= 0; --i) {
+    for (int i = n - 1; i >= 0; --i) {              /* U x = y */
+        const double *ui = U + (size_t)i * n;
         double *xi = X + ld * (size_t)i;
         for (int k = i + 1; k < n; ++k) {
-            const double l = L[(size_t)k * n + i], *xk = X + ld * (size_t)k;
-            for (int c = 0; c < 7; ++c) xi[c] -= l * xk[c];
+            const double f = ui[k], *xk = X + ld * (size_t)k;
+            for (int c = 0; c < KC_RHS; ++c) xi[c] -= f * xk[c];
         }
-        const double inv = 1.0 / L[(size_t)i * n + i];
-        for (int c = 0; c < 7; ++c) xi[c] *= inv;
+        const double inv = 1.0 / ui[i];
+        for (int c = 0; c < KC_RHS; ++c) xi[c] *= inv;
     }
 }
 
@@ -593,13 +597,15 @@ static int chain_dense(const kc_model *m, double *ws, int c, double f_B[3], doub
     chain_composite(m, ws, c, X, KC_BODY_DOUBLES, f_B, n_B);
     chain_mass_matrix(m, ws, c, M, 0);
     for (int a = 0; a < n; ++a) {
+        double *xa = X + (size_t)a * KC_BODY_DOUBLES;
+        for (int k = 7; k < KC_RHS; ++k) xa[k] = 0.0;
         if (!LOCKED(first + a)) continue;
         for (int k = 0; k < n; ++k) { M[(size_t)a * n + k] = 0.0; M[(size_t)k * n + a] = 0.0; }
         M[(size_t)a * n + a] = 1.0;
-        for (int k = 0; k < 7; ++k) X[(size_t)a * KC_BODY_DOUBLES + k] = 0.0;
+        for (int k = 0; k < 7; ++k) xa[k] = 0.0;
     }
     if (cholesky(M, n)) return 1;
-    cholesky_solve7(M, n, X, KC_BODY_DOUBLES);
+    cholesky_solve(M, n, X, KC_BODY_DOUBLES);
     return 0;
 }
 

@@ -54,7 +54,7 @@ BODY_SLOTS = (
     Slot("G", 3, "-(sum_{j>=i} m_j [r~_{Sc_j/S_i}]) s_i = -A*_i", "Eqs. 49, 52, 53, 56"),
     Slot("H", 3, "(sum_{j>=i} [I_j] - m_j [r~_{Sc_j/B}][r~_{Sc_j/S_i}]) s_i = -B*_i", "Eqs. 50, 54, 55, 57"),
     Slot("Q", 3, "(inertia of bodies i..N about S_i) s_i", "Eq. 48"),
-    Slot("X", 7, "row i of [A_theta B_theta C_theta]", "Eq. 12"),
+    Slot("X", 8, "row i of [A_theta B_theta C_theta], and a zero padding the row to 8", "Eq. 12"),
 )
 
 
