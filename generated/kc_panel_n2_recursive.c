@@ -511,41 +511,66 @@ static void chain_composite(const kc_model *m, double *ws, int c, double *abc, s
     add_cross3(1.0, KC_BODY(ws, first) + KC_BODY_R_S, F, n_B);
 }
 
+static double *chain_mass_matrix_ws(const kc_model *m, double *ws, int c);
+
 /* Eq. 48 from the composites: for n >= i, M_{n,i} = s_n^T (J_n - [h_n~][r~_{S_n/S_i}]) s_i
- * = Q_n . s_i - G_n . (r_{S_n/S_i} x s_i); into the upper triangle (both halves if asked) */
-static void chain_mass_matrix(const kc_model *m, const double *ws, int c, double *M, int both_halves)
+ * = Q_n . s_i + G_n . (r_{S_i/S_n} x s_i); into the upper triangle, row i (both halves if
+ * asked).  Q, G and r_S of the hinges are first gathered component by component into the
+ * chain's scratch, so the loop along a row is plain vector arithmetic. */
+static void chain_mass_matrix(const kc_model *m, double *ws, int c, double *M, int both_halves)
 {
     const int first = CHAIN_OFFSET(c), n = CHAIN_OFFSET(c + 1) - first;
+    double *qx = chain_mass_matrix_ws(m, ws, c) + (size_t)n * n;
+    double *qy = qx + n, *qz = qy + n, *gx = qz + n, *gy = gx + n, *gz = gy + n;
+    double *rx = gz + n, *ry = rx + n, *rz = ry + n;
     for (int a = 0; a < n; ++a) {
-        const double *ba = KC_BODY(ws, first + a);
-        const double *q = ba + KC_BODY_Q, *g = ba + KC_BODY_G, *r_Sa = ba + KC_BODY_R_S;
-        for (int k = 0; k <= a; ++k) {
-            const double *bk = KC_BODY(ws, first + k), *sk = bk + KC_BODY_S, *r_Sk = bk + KC_BODY_R_S;
-            double d[3], ds[3];
-            for (int t = 0; t < 3; ++t) d[t] = r_Sa[t] - r_Sk[t];
-            cross3(d, sk, ds);
-            M[(size_t)k * n + a] = dot3(q, sk) - dot3(g, ds);
-            if (both_halves) M[(size_t)a * n + k] = M[(size_t)k * n + a];
+        const double *b = KC_BODY(ws, first + a), *q = b + KC_BODY_Q, *g = b + KC_BODY_G, *r = b + KC_BODY_R_S;
+        qx[a] = q[0]; qy[a] = q[1]; qz[a] = q[2];
+        gx[a] = g[0]; gy[a] = g[1]; gz[a] = g[2];
+        rx[a] = r[0]; ry[a] = r[1]; rz[a] = r[2];
+    }
+    for (int i = 0; i < n; ++i) {
+        const double *b = KC_BODY(ws, first + i), *s = b + KC_BODY_S;
+        const double s0 = s[0], s1 = s[1], s2 = s[2], x = rx[i], y = ry[i], z = rz[i];
+        double *row = M + (size_t)i * n;
+        for (int a = i; a < n; ++a) {
+            const double dx = x - rx[a], dy = y - ry[a], dz = z - rz[a];    /* r_{S_i/S_a} */
+            const double cx = dy * s2 - dz * s1, cy = dz * s0 - dx * s2, cz = dx * s1 - dy * s0;
+            row[a] = qx[a] * s0 + qy[a] * s1 + qz[a] * s2 + gx[a] * cx + gy[a] * cy + gz[a] * cz;
         }
+        if (both_halves)
+            for (int a = i + 1; a < n; ++a) M[(size_t)a * n + i] = row[a];
     }
 }
 
-/* In-place Cholesky M = U^T U of the upper triangle (row-major); right-looking, so the inner
- * loop is a contiguous row update the compiler vectorizes.  1 if M is not positive definite. */
+/* Row k of U: divide by the square root of its pivot; 1 if the pivot is not positive */
+static inline int cholesky_pivot_row(double *rk, int k, int n)
+{
+    if (!(rk[k] > 0.0)) return 1;
+    const double ukk = sqrt(rk[k]), inv = 1.0 / ukk;
+    rk[k] = ukk;
+    for (int j = k + 1; j < n; ++j) rk[j] *= inv;
+    return 0;
+}
+
+/* In-place Cholesky M = U^T U of the upper triangle (row-major); right-looking two pivot rows
+ * at a time, so each trailing row is read and written once per pair and the inner loop is a
+ * contiguous row update the compiler vectorizes.  1 if M is not positive definite. */
 static int cholesky(double *M, int n)
 {
-    for (int k = 0; k < n; ++k) {
-        double *rk = M + (size_t)k * n;
-        if (!(rk[k] > 0.0)) return 1;
-        const double ukk = sqrt(rk[k]), inv = 1.0 / ukk;
-        rk[k] = ukk;
-        for (int j = k + 1; j < n; ++j) rk[j] *= inv;
-        for (int i = k + 1; i < n; ++i) {
-            double *ri = M + (size_t)i * n;
-            const double f = rk[i];
-            for (int j = i; j < n; ++j) ri[j] -= f * rk[j];
+    int k = 0;
+    for (; k + 1 < n; k += 2) {
+        double *restrict r0 = M + (size_t)k * n, *restrict r1 = r0 + n;
+        if (cholesky_pivot_row(r0, k, n)) return 1;
+        for (int j = k + 1; j < n; ++j) r1[j] -= r0[k + 1] * r0[j];
+        if (cholesky_pivot_row(r1, k + 1, n)) return 1;
+        for (int i = k + 2; i < n; ++i) {
+            double *restrict ri = M + (size_t)i * n;            /* rows i > k + 1: disjoint */
+            const double f0 = r0[i], f1 = r1[i];
+            for (int j = i; j < n; ++j) ri[j] -= f0 * r0[j] + f1 * r1[j];
         }
     }
+    if (k < n && cholesky_pivot_row(M + (size_t)k * n, k, n)) return 1;
     return 0;
 }
 
@@ -553,35 +578,38 @@ static int cholesky(double *M, int n)
 #define KC_RHS 8  /* the 7 of [A* B* C*], padded to a multiple of the vector width */
 static void cholesky_solve(const double *U, int n, double *X, size_t ld)
 {
-    for (int k = 0; k < n; ++k) {                   /* U^T y = x */
-        const double *uk = U + (size_t)k * n, inv = 1.0 / uk[k];
-        double *xk = X + ld * (size_t)k;
-        for (int c = 0; c < KC_RHS; ++c) xk[c] *= inv;
-        for (int i = k + 1; i < n; ++i) {
-            double *xi = X + ld * (size_t)i;
-            const double f = uk[i];
-            for (int c = 0; c < KC_RHS; ++c) xi[c] -= f * xk[c];
+    /* row by row, accumulating in t: the compiler keeps t in vector registers */
+    double t[KC_RHS];
+    for (int i = 0; i < n; ++i) {                   /* U^T y = x */
+        double *xi = X + ld * (size_t)i;
+        for (int c = 0; c < KC_RHS; ++c) t[c] = xi[c];
+        for (int k = 0; k < i; ++k) {
+            const double f = U[(size_t)k * n + i], *xk = X + ld * (size_t)k;
+            for (int c = 0; c < KC_RHS; ++c) t[c] -= f * xk[c];
         }
+        const double inv = 1.0 / U[(size_t)i * n + i];
+        for (int c = 0; c < KC_RHS; ++c) xi[c] = t[c] * inv;
     }
     for (int i = n - 1; i >= 0; --i) {              /* U x = y */
         const double *ui = U + (size_t)i * n;
         double *xi = X + ld * (size_t)i;
+        for (int c = 0; c < KC_RHS; ++c) t[c] = xi[c];
         for (int k = i + 1; k < n; ++k) {
             const double f = ui[k], *xk = X + ld * (size_t)k;
-            for (int c = 0; c < KC_RHS; ++c) xi[c] -= f * xk[c];
+            for (int c = 0; c < KC_RHS; ++c) t[c] -= f * xk[c];
         }
         const double inv = 1.0 / ui[i];
-        for (int c = 0; c < KC_RHS; ++c) xi[c] *= inv;
+        for (int c = 0; c < KC_RHS; ++c) xi[c] = t[c] * inv;
     }
 }
 
-/* chain c's n x n block after the bodies and the blocks of the chains before it */
+/* chain c's n x n block (then 9 n of scratch) after the bodies and the chains before it */
 static double *chain_mass_matrix_ws(const kc_model *m, double *ws, int c)
 {
     size_t off = KC_HUB_DOUBLES + (size_t)N_TOTAL * KC_BODY_DOUBLES;
     for (int k = 0; k < c; ++k) {
         const size_t nk = (size_t)(CHAIN_OFFSET(k + 1) - CHAIN_OFFSET(k));
-        off += nk * nk;
+        off += nk * nk + 9 * nk;
     }
     return ws + off;
 }
@@ -784,7 +812,7 @@ size_t kc_panel_n2_recursive_workspace_doubles(const kc_model *m)
     size_t n2 = 0;
     for (int c = 0; c < N_CHAINS; ++c) {
         const size_t n = (size_t)(CHAIN_OFFSET(c + 1) - CHAIN_OFFSET(c));
-        n2 += n * n;
+        n2 += n * n + 9 * n;   /* M_theta and the gathered hinge vectors of chain_mass_matrix */
     }
     return KC_HUB_DOUBLES + (size_t)N_TOTAL * KC_BODY_DOUBLES + n2;
 }
