@@ -4,13 +4,12 @@ the target's folder, renamed over the target only when complete."""
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_path
 from .derivation.model import ModelError
 
 FORMAT = 1
@@ -71,18 +70,9 @@ class Trajectory:
             if getattr(self, key) is not None:
                 arrays[key] = getattr(self, key)
         arrays.update(self.extra)
-        folder = path.parent if str(path.parent) else Path(".")
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
                 np.savez(fh, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
 
 
 def load(path) -> Trajectory:
