@@ -24,6 +24,8 @@ Implementations (``impl`` in results.json, benchmark ``kernel-eval``):
 - ``kanechain-c-special-recursive``, ``kanechain-c-special-dense``: the
   kernels generated for this very model (generated/kanechain_special.h: its
   numbers and sizes compiled in), where ``make derive`` emits one for the N;
+  likewise any other kernel generated for it (``special_kernels``: e.g. the
+  SymPy-emitted ones, ``kanechain-c-sympy``);
 - ``kanechain-python-recursive``, ``kanechain-python-dense``: the same
   kernels called from Python through ``kanechain.generated._kernels.Kernel``
   with preallocated outputs; the difference to the C loop at N = 1 is the
@@ -123,27 +125,36 @@ def build_pinocchio(wheel_lib: bool) -> Path:
 
 
 SPECIAL_RE = re.compile(r"^int kc_(\w+)_accelerations\(", re.M)
-SPECIAL_NAME = re.compile(r"^panel_n(\d+)_(recursive|dense)$")
+# kernels generated for the benchmarked chain are named [<family>_]panel_n<N>[_<variant>]
+# (templates/specializations.py): family "" is the specialized recursive kernel, e.g.
+# panel_n4_dense -> kanechain-c-special-dense; sympy_panel_n2 -> kanechain-c-sympy
+SPECIAL_NAME = re.compile(r"^(?:(\w+?)_)?panel_n(\d+)(?:_(\w+))?$")
 
 
 def special_kernels() -> dict[str, tuple[int, str]]:
-    """Kernels specialized for the benchmarked chain, declared in
-    generated/kanechain_special.h: name -> (N, solver)."""
-    header = ROOT / "generated" / "kanechain_special.h"
-    if not header.exists():
-        return {}
+    """Kernels generated for the benchmarked chain, declared in generated/*.h
+    (besides the general kernel's header), each in generated/kc_<name>.c:
+    name -> (N, impl)."""
+    gen = ROOT / "generated"
     out = {}
-    for name in SPECIAL_RE.findall(header.read_text()):
-        m = SPECIAL_NAME.match(name)
-        if m:
-            out[name] = (int(m.group(1)), m.group(2))
+    for header in sorted(gen.glob("*.h")):
+        if header.name == "kanechain_kernel.h":
+            continue
+        for name in SPECIAL_RE.findall(header.read_text()):
+            m = SPECIAL_NAME.match(name)
+            if m and (gen / f"kc_{name}.c").exists():
+                family, n, variant = m.group(1), int(m.group(2)), m.group(3)
+                impl = "kanechain-c-" + (family or "special").replace("_", "-")
+                out[name] = (n, impl + (f"-{variant.replace('_', '-')}" if variant else ""),
+                             header.name)
     return out
 
 
 def special_table(names) -> str:
     rows = "".join(f'    {{"{k}", kc_{k}_workspace_doubles, kc_{k}_accelerations}},\n' for k in names)
+    includes = "".join(f'#include "{h}"\n' for h in sorted({names[k][2] for k in names}))
     return ("/* written by benchmarks/bench_kernels.py: the specialized kernels by name */\n"
-            '#include "kanechain_special.h"\n'
+            + includes +
             "typedef int (*kc_accelerations_fn)(const kc_model *, double *, const double *, const double *,\n"
             "    const double *, const double *, const double *, const double *, double *, double *, double *);\n"
             "typedef struct kc_special_entry { const char *name; size_t (*workspace_doubles)(const kc_model *);\n"
@@ -169,8 +180,7 @@ def build_kernel(specials) -> Path:
     cmd = [cc, "-std=c11", *NATIVE, *defines, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o", str(out),
            "-lm"]
     headers = [gen / "kanechain_kernel.h", CPP / "timing.h"]
-    if specials:
-        headers.append(gen / "kanechain_special.h")
+    headers += sorted({gen / h for _, _, h in specials.values()})
     return _build(out, cmd, [*srcs, *headers])
 
 
@@ -280,8 +290,7 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
             r = run_timer([exe, pin_file, args.samples, min_ns, convention])
             timed[impl + suffix] = (r, kanechain_accelerations(r["ddq"], inputs.v))
     kernels = [("kanechain-c-recursive", "0"), ("kanechain-c-dense", "1")]
-    kernels += [(f"kanechain-c-special-{solver}", name)
-                for name, (size, solver) in exes.get("specials", {}).items() if size == n]
+    kernels += [(impl, name) for name, (size, impl, _) in exes.get("specials", {}).items() if size == n]
     for impl, solver in kernels:
         if "kc" in exes:
             r = run_timer([exes["kc"], kc_file, solver, args.samples, min_ns])

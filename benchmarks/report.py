@@ -16,14 +16,11 @@ MD = HERE / "results.md"
 BASELINE = "pinocchio-aba"
 # column order of the kernel table; impls not listed follow in name order
 KERNEL_ORDER = ["kanechain-c-recursive", "kanechain-c-dense", "kanechain-c-special-recursive",
-                "kanechain-c-special-dense", "pinocchio-aba-world",
+                "kanechain-c-special-dense", "kanechain-c-sympy", "pinocchio-aba-world",
                 "pinocchio-aba-wheel", "pinocchio-aba-wheel-world",
                 "kanechain-python-recursive", "kanechain-python-dense", "kanechain-python-evaluate",
                 "pinocchio-python",
                 "numpy-reference"]
-C_KERNELS = ["kanechain-c-recursive", "kanechain-c-dense", "kanechain-c-special-recursive",
-             "kanechain-c-special-dense"]
-
 TARGETS = """\
 Targets of issue 3 (C-level timing, ratio to `pinocchio-aba` in the same run):
 recursive kernel <= 0.5x at every N (moonshot 0.3x); dense kernel <= 0.6x for
@@ -63,10 +60,11 @@ def kernel_section(rows: list[dict]) -> list[str]:
                          f"{_ns(r['ns_per_eval'])} ({r['ns_per_eval'] / row[BASELINE]['ns_per_eval']:.2f}x)")
         worst = max(r.get("rel_diff_vs_pinocchio_aba", 0.0) for r in row.values())
         out.append(f"| {n} | " + " | ".join(cells) + f" | {worst:.1e} |")
+    c_cols = [c for c in cols if c.startswith("kanechain-c-")]  # the C-loop timings
     out += ["", "Against the fastest Pinocchio variant of each N (whichever of the "
             "`pinocchio-aba*` rows is quickest):", "",
-            "| N | fastest Pinocchio | " + " | ".join(C_KERNELS) + " |",
-            "|---:|---|" + "---:|" * len(C_KERNELS)]
+            "| N | fastest Pinocchio | " + " | ".join(c_cols) + " |",
+            "|---:|---|" + "---:|" * len(c_cols)]
     for n in sorted(by):
         pins = {i: r for i, r in by[n].items() if i.startswith("pinocchio-aba")}
         if not pins:
@@ -74,7 +72,7 @@ def kernel_section(rows: list[dict]) -> list[str]:
         best = min(pins, key=lambda i: pins[i]["ns_per_eval"])
         best_ns = pins[best]["ns_per_eval"]
         cells = [f"`{best}` {_ns(best_ns)}"]
-        for c in C_KERNELS:
+        for c in c_cols:
             r = by[n].get(c)
             cells.append("" if r is None else f"{r['ns_per_eval'] / best_ns:.2f}x")
         out.append(f"| {n} | " + " | ".join(cells) + " |")
