@@ -270,7 +270,7 @@ def setup_info() -> dict:
 
 
 def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
-    from .pinocchio_model import (PinocchioInputs, dump_text, kanechain_accelerations,
+    from .pinocchio_model import (dump_text, kanechain_accelerations,
                                   pinocchio_inputs, to_pinocchio)
     import pinocchio as pin
 
