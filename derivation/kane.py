@@ -126,7 +126,7 @@ class KaneModel:
     L_B: sp.Matrix              # external torque about B, B comps
     hub: BodyKinematics
     kin: tuple[BodyKinematics, ...]
-    mass_matrix: sp.Matrix      # MM: -F* = MM u' + nonMM
+    mass_matrix: sp.Matrix      # MM: -F* = MM u' + nonMM (None if built without forces)
     nonMM: sp.Matrix            # velocity-product part of -F*
     fr: sp.Matrix               # generalized active forces F_r
     derived_omega: tuple        # general: omega_{S_i/S_i0} from the DCM, S_i0 comps
@@ -206,7 +206,7 @@ def _inertia_forces(kins, masses, udots) -> tuple[sp.Matrix, sp.Matrix]:
 
 @functools.lru_cache(maxsize=None)
 def build(chain_lengths: tuple[int, ...], angles: str = "instant", dcm=None,
-          with_kanes_method: bool = False) -> KaneModel:
+          with_kanes_method: bool = False, forces: bool = True) -> KaneModel:
     """Kane model of a hub with chains of the given lengths.
 
     angles: "instant" (theta = 0, body frames aligned with B; parameters are
@@ -214,7 +214,9 @@ def build(chain_lengths: tuple[int, ...], angles: str = "instant", dcm=None,
     only): None/"symbolic" for symbolic [S0 P] entries, "identity", or a tuple
     of n 3x3 nested tuples (exact numbers).  with_kanes_method: also form the
     equations with sympy's KanesMethod (slow beyond n = 2), kept in
-    ``kanes_method`` as (mass_matrix, forcing) for the cross-check."""
+    ``kanes_method`` as (mass_matrix, forcing) for the cross-check.
+    forces=False stops after the kinematics (mass_matrix and nonMM are None):
+    the general model's symbolic F*_r sums are slow beyond n = 1."""
     if angles not in ("instant", "general"):
         raise ValueError(f"angles must be 'instant' or 'general', got {angles!r}")
     chain_lengths = tuple(int(c) for c in chain_lengths)
@@ -295,7 +297,7 @@ def build(chain_lengths: tuple[int, ...], angles: str = "instant", dcm=None,
 
     hub_kin = _apply(hub_kin, resolve)
     masses = [hub_mass] + [b.mass for b in bodies]
-    MM, nonMM = _inertia_forces([hub_kin, *kins], masses, udots)
+    MM, nonMM = _inertia_forces([hub_kin, *kins], masses, udots) if forces else (None, None)
     kanes = None
     if with_kanes_method:
         km = KanesMethod(N, q_ind=[b.theta for b in bodies], u_ind=list(speeds),

@@ -69,9 +69,10 @@ class PolyContext:
             raise ValueError("two leaves share a name")
         self.R, *gens = ring(",".join(names), QQ, lex)
         self.gen = dict(zip(self.atoms, gens))
-        self.relations = ([self.gen[sp.cos(a)] ** 2 + self.gen[sp.sin(a)] ** 2 - 1 for a in angles]
-                          + [self.gen[x] ** 2 + self.gen[y] ** 2 + self.gen[z] ** 2 - 1
-                             for x, y, z in unit_axes])
+        # lead**2 = rest: cos^2 = 1 - sin^2, s_z^2 = 1 - s_x^2 - s_y^2
+        self.rules = ([(self.atoms.index(sp.cos(a)), 1 - self.gen[sp.sin(a)] ** 2) for a in angles]
+                      + [(self.atoms.index(z), 1 - self.gen[x] ** 2 - self.gen[y] ** 2)
+                         for x, y, z in unit_axes])
         self._memo: dict = {}
 
     def __call__(self, expr):
@@ -124,10 +125,36 @@ class PolyContext:
         return out[:, 0] if M.shape[1] == 1 else out
 
     def reduce(self, p):
-        """Normal form modulo the unit-circle and unit-sphere relations."""
-        return p.rem(self.relations) if self.relations and p else p
+        """Normal form modulo the unit-circle and unit-sphere relations: every
+        lead^e becomes lead^(e mod 2) rest^(e div 2).  The rests are free of
+        leads, so one pass gives the remainder of division by the Groebner
+        basis {lead^2 - rest} (the leads' squares are coprime leading terms)."""
+        if not self.rules or not p:
+            return p
+        leads = [i for i, _ in self.rules]
+        groups: dict = {}
+        for monom, coeff in p.items():
+            key = tuple(monom[i] // 2 for i in leads)
+            if not any(key):
+                key = ()
+            m = list(monom)
+            for i in leads:
+                m[i] %= 2
+            g = groups.setdefault(key, {})
+            t = tuple(m)
+            g[t] = g.get(t, 0) + coeff
+        out = self.R.zero
+        for key, terms in groups.items():
+            q = self.R(dict((m, c) for m, c in terms.items() if c))
+            for (_, rest), k in zip(self.rules, key):
+                if k:
+                    q = q * rest ** k
+            out += q
+        return out
 
 
 def nonzero_terms(ctx: PolyContext, diffs) -> int:
-    """Total number of terms left in the reduced differences (0: identity holds)."""
-    return sum(len(ctx.reduce(d)) for d in np.ravel(diffs))
+    """Total number of terms left in the reduced differences (0: identity
+    holds).  A difference that is already the zero polynomial holds without
+    the relations and skips the (slow) reduction."""
+    return sum(len(ctx.reduce(d)) if d else 0 for d in np.ravel(diffs))
