@@ -276,12 +276,16 @@ def check_chain_regular(chain: Chain) -> None:
     free = [i for i, b in enumerate(chain.bodies) if not b.locked]
     if not free:
         return
+    # The threshold is relative to what the chain carries (inertias, masses
+    # times a bound on every lever arm), not to M itself: when every entry of
+    # M is roundoff (a point mass on its own axis) M's own scale is roundoff.
+    lever2 = sum(float(b.r_SP_P @ b.r_SP_P + b.r_ScS_S @ b.r_ScS_S) for b in chain.bodies)
+    scale = sum(float(np.trace(b.I_Sc_S)) + b.mass * lever2 for b in chain.bodies)
     rng = np.random.default_rng(12345)
     for theta in (np.zeros(chain.n), rng.uniform(-np.pi, np.pi, chain.n)):
         M = effector_mass_matrix_fast(chain, theta)[np.ix_(free, free)]
-        scale = max(1e-300, float(np.max(np.abs(np.diag(M)))))
         eig = np.linalg.eigvalsh(0.5 * (M + M.T))
-        if eig[0] <= 1e-12 * scale:
+        if scale <= 0.0 or eig[0] <= 1e-12 * scale:
             j = int(np.argmin(np.diag(M)))
             body = chain.bodies[free[j]]
             raise ModelError(
