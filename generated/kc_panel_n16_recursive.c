@@ -351,25 +351,28 @@ static inline void body_bias(const kc_model *m, const double *b, int i, const do
 
 /* An articulated inertia about a point P, in [moment about P; force] = [[J, H], [H^T, M]]
  * [omegadot; a_P] + [n; f], moved to the point Q with r = r_{P/Q}:
- * J_Q = J - H[r~] + [r~]H^T - [r~]M[r~], H_Q = H + [r~]M, n_Q = n + r x f */
+ * H_Q = H + [r~]M, J_Q = J - H[r~] + [r~]H^T - [r~]M[r~] = J - H_Q[r~] - (H[r~])^T, n_Q = n + r x f
+ * (J and M symmetric) */
 static void shift_articulated(double J[9], double H[9], const double M[9], double n[3], const double f[3],
                               const double r[3])
 {
-    double K[9], MR[9];
-    for (int row = 0; row < 3; ++row) {
-        cross3(H + 3 * row, r, K + 3 * row);    /* row of H [r~] */
-        cross3(M + 3 * row, r, MR + 3 * row);   /* row of M [r~] */
-    }
+    double K[9], KQ[9];
+    for (int row = 0; row < 3; ++row)
+        cross3(H + 3 * row, r, K + 3 * row);            /* row of H [r~] */
     for (int col = 0; col < 3; ++col) {
-        double mc[3] = {M[col], M[3 + col], M[6 + col]}, rm[3];
-        double mrc[3] = {MR[col], MR[3 + col], MR[6 + col]}, rmr[3];
-        cross3(r, mc, rm);      /* column of [r~] M */
-        cross3(r, mrc, rmr);    /* column of [r~] M [r~] */
-        for (int row = 0; row < 3; ++row) {
-            H[3 * row + col] += rm[row];
-            J[3 * row + col] -= K[3 * row + col] + K[3 * col + row] + rmr[row];
-        }
+        const double mc[3] = {M[col], M[3 + col], M[6 + col]};
+        double rm[3];
+        cross3(r, mc, rm);                              /* column of [r~] M */
+        for (int row = 0; row < 3; ++row) H[3 * row + col] += rm[row];
     }
+    for (int row = 0; row < 3; ++row)
+        cross3(H + 3 * row, r, KQ + 3 * row);           /* row of H_Q [r~] */
+    for (int row = 0; row < 3; ++row)
+        for (int col = row; col < 3; ++col) {
+            const double x = J[3 * row + col] - KQ[3 * row + col] - K[3 * col + row];
+            J[3 * row + col] = x;
+            J[3 * col + row] = x;
+        }
     add_cross3(1.0, r, f, n);
 }
 
