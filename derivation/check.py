@@ -242,15 +242,13 @@ def _poisson_row(km, ctx, n) -> Row:
 
 def exact_dcms(n: int) -> tuple:
     """Exact proper rotations for the symbolic general-angle rows: signed
-    permutations (det +1), so the zero-angle DCM is not the identity yet keeps
-    the polynomials small.  Random rotations are in the numeric rows."""
-    base = ((0, -1, 0), (0, 0, 1), (-1, 0, 0))
-    C = sp.Matrix(base)
-    out = []
-    for k in range(n):
-        out.append(tuple(tuple(C[i, j] for j in range(3)) for i in range(3)))
-        C = C * sp.Matrix(base)
-    return tuple(out)
+    permutations (det +1, none the identity), so the zero-angle DCM is not
+    trivial yet keeps the polynomials small.  Random rotations are in the
+    numeric rows."""
+    base = (((0, -1, 0), (0, 0, 1), (-1, 0, 0)),
+            ((0, 0, 1), (1, 0, 0), (0, 1, 0)),
+            ((1, 0, 0), (0, 0, -1), (0, 1, 0)))
+    return tuple(tuple(tuple(sp.Integer(x) for x in row) for row in base[k % 3]) for k in range(n))
 
 
 def kanes_method_row(n: int) -> Row:

@@ -60,7 +60,7 @@ class PolyContext:
         for e in exprs:
             _leaves(sp.sympify(e), leaves)
         leads = [sp.cos(a) for a in angles] + [ax[2] for ax in unit_axes]
-        seconds = [sp.sin(a) for a in angles]
+        seconds = [sp.sin(a) for a in angles] + [c for ax in unit_axes for c in ax[:2]]
         leaves |= set(leads) | set(seconds)
         rest = sorted(leaves - set(leads), key=_name)
         self.atoms = leads + rest
