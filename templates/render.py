@@ -15,13 +15,14 @@ from pathlib import Path
 
 import jinja2
 
-from . import api, layout, specializations
+from . import api, layout, specializations, sympy_kernels
 
 GENERATOR_VERSION = "kanechain-codegen 1"
 TEMPLATE_DIR = Path(__file__).resolve().parent
 CAPSULE_NAME = "kanechain.kc_api"
 HEADER = "kanechain_kernel.h"
 SPECIAL_HEADER = "kanechain_special.h"
+SYMPY_HEADER = "kanechain_sympy.h"
 
 
 def environment() -> jinja2.Environment:
@@ -74,6 +75,15 @@ def outputs() -> dict[str, str]:
     for sp in specials:
         files[f"kc_{sp.name}.c"] = kernel_c.render(
             special_kernel_data(sp), template_name="kanechain_kernel.c.jinja (with special_model.c.jinja)")
+    sympy = sympy_kernels.sympy_kernels()
+    if sympy:
+        by_name = {f.name: f for f in api.FUNCTIONS}
+        files[SYMPY_HEADER] = env.get_template("kanechain_sympy.h.jinja").render(
+            data, kernels=sympy, workspace_fn=by_name["workspace_doubles"], accelerations_fn=by_name["accelerations"])
+        sympy_c = env.get_template("kc_sympy.c.jinja")
+        for sk in sympy:
+            files[f"kc_{sk.name}.c"] = sympy_c.render(data, prefix=f"kc_{sk.name}_", header=SYMPY_HEADER, sk=sk,
+                                                      c=sk.context)
     return files
 
 
