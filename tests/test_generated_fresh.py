@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
 # files in generated/ the generator does not write
@@ -24,14 +26,19 @@ def run_generator(outdir: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(outdir.iterdir()) if p.is_file()}
 
 
-def test_generator_is_deterministic(tmp_path):
-    first = run_generator(tmp_path / "a")
-    second = run_generator(tmp_path / "b")
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("derive")
+    return run_generator(tmp / "a"), run_generator(tmp / "b")
+
+
+def test_generator_is_deterministic(two_runs):
+    first, second = two_runs
     assert first and first == second
 
 
-def test_generated_folder_is_fresh(tmp_path):
-    fresh = run_generator(tmp_path)
+def test_generated_folder_is_fresh(two_runs):
+    fresh = two_runs[0]
     problems = []
     for name, text in fresh.items():
         path = GENERATED / name
