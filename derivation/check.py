@@ -41,6 +41,11 @@ NUMERIC_TOL = 1e-12
 REFUTE_MIN = 1e-3
 POINTS = 20
 
+# seconds spent deriving each model (kane.build, and for the symbolic rows the
+# conversion to exact polynomials), by (method, N); also charged to the first
+# row of each group in the table
+DERIVATION_SECONDS: dict[tuple[str, int], float] = {}
+
 
 @dataclass
 class Row:
@@ -222,6 +227,7 @@ def symbolic_rows(n: int, general: bool = False) -> list[Row]:
         rows.append(Row(eq, n, label, float(terms), time.perf_counter() - t1, terms == 0))
         t1 = time.perf_counter()
     rows[0].seconds += setup   # the derivation itself, charged to the first row
+    DERIVATION_SECONDS[(label, n)] = setup
     if general:
         rows.append(_poisson_row(km, ctx, n))
     return rows
@@ -376,6 +382,7 @@ def numeric_rows(n: int, points: int = POINTS, seed: int = 20240, general: bool 
         times["accel"] = times.get("accel", 0.0) + time.perf_counter() - t1
     rows = [Row(eq, n, label, r, times[eq], r <= NUMERIC_TOL) for eq, r in worst.items()]
     rows[0].seconds += setup
+    DERIVATION_SECONDS[(label, n)] = setup
     rows.append(Row("Eqs. 11-15 accelerations (Schur, backsubst.)", n, label, accel, times["accel"],
                     accel <= NUMERIC_TOL))
     return rows
@@ -473,8 +480,10 @@ def main(argv=None) -> int:
     rows = run(numeric_n=(1, 2, 3) if args.quick else (1, 2, 3, 4, 6))
     total = time.perf_counter() - t0
     failed = [r for r in rows if not r.passed]
-    sym = [r for r in rows if r.method.startswith("numeric")]
-    print(f"\n{len(rows)} rows, {len(failed)} failed; largest numeric residual "
+    sym = [r for r in rows if r.method.startswith("numeric")] or [Row("", 0, "", 0.0, 0.0, True)]
+    print("\nderivation time (model build, lambdify or exact conversion): "
+          + "; ".join(f"{m} N={n} {t:.1f} s" for (m, n), t in DERIVATION_SECONDS.items()))
+    print(f"{len(rows)} rows, {len(failed)} failed; largest numeric residual "
           f"{max(r.residual for r in sym):.2e}; total wall time {total:.1f} s")
     return 1 if failed else 0
 

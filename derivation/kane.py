@@ -4,8 +4,11 @@ Everything is derived from first principles with ``sympy.physics.mechanics``:
 frames, points and rigid bodies are placed by position vectors; velocities and
 accelerations are inertial time derivatives of those positions (SymPy's
 ``Vector.dt`` applies the transport theorem); partial velocities are
-derivatives with respect to the generalized speeds; ``KanesMethod`` forms the
-generalized active forces F_r and inertia forces F*_r.  No equation of the
+derivatives with respect to the generalized speeds; the generalized active
+forces F_r (Eq. 3) and inertia forces F*_r (Eq. 4) are summed from them, the
+coefficients of u' taken as derivatives of the accelerations (so the mass
+matrix's symmetry is a result, not an assumption).  SymPy's ``KanesMethod``
+forms the same equations on request, as a cross-check.  No equation of the
 paper is used here: this module is what the paper's recursive forms are
 checked against (``check.py``, ``paper_forms.py``).
 
@@ -25,7 +28,9 @@ Two configurations of the same model:
              the result, kept in ``derived_omega``, equals theta_dot s_hat only
              on the unit sphere |s| = 1, which the check proves; the frame is
              then given omega_{S_i/S_i0} = u_{6+i} s_hat.
-``instant``  the general model at the instant theta = 0 with dcm_S0P = I:
+``instant``  the general model at the instant theta = 0 with dcm_S0P = I
+             (the DCM as its first-order Taylor polynomial in theta, exact in
+             value and first derivative, all that is differentiated):
              every body frame coincides with B at that instant, so each body
              parameter *is* its B-frame component.  Kane's F*_r at an instant
              depends only on the instantaneous vectors (axes, offsets,
@@ -378,12 +383,10 @@ class NumericKane:
 
 
 def speed_symbols(km: KaneModel) -> dict:
-    """Plain symbols standing for the speeds and their derivatives."""
-    rep = {}
-    for k, u in enumerate(km.speeds):
-        rep[km.udots[k]] = sp.Symbol(f"ud_{k}")
-    for k, u in enumerate(km.speeds):
-        rep[u] = sp.Symbol(f"u_{k}_speed")
+    """Plain symbols standing for the speeds and their derivatives (for
+    lambdify); derivatives first, so xreplace never meets a bare u(t) inside."""
+    rep = {ud: sp.Symbol(f"ud_{k}") for k, ud in enumerate(km.udots)}
+    rep.update({u: sp.Symbol(f"u_{k}_speed") for k, u in enumerate(km.speeds)})
     return rep
 
 
