@@ -14,11 +14,14 @@ numeric   random general models and states (derivation/samples.py, seeded),
           20 points: Kane evaluated at the B-frame values of the configuration
           against the printed forms evaluated from the model's own kinematics;
           residual: max over points of max|Kane - paper| / max|Kane|, passes
-          at <= 1e-12.
+          at <= 1e-12.  "general angle" rows evaluate the model with symbolic
+          angles, S-frame parameters and random zero-angle DCMs instead (its
+          kinematics lambdified, Eq. 4 summed numerically).
 refute    numeric, the text *as printed* where ERRATA.md corrects it: must
           disagree with Kane (relative residual > 1e-3) or the erratum is void.
 
-Exit status is nonzero if any row fails.
+Exit status is nonzero if any row fails.  `--quick` stops the numeric rows
+at N = 3.
 """
 
 from __future__ import annotations
