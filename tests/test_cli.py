@@ -122,7 +122,10 @@ def test_run_writes_every_spec_key(conservative, tmp_path, capsys):
         m = float(data["m_sc"])
         assert m == 416.0
         H = m * np.cross(data["r_CN_N"], data["v_CN_N"])
-        np.testing.assert_allclose(data["H_orb_N"], H, rtol=1e-14)
+        # H_orb_N's x-component is pure cancellation (|H| ~ 2e13, H_x ~ 1e-4), so
+        # compare each row relative to its norm, not component by component
+        scale = np.linalg.norm(H, axis=1, keepdims=True)
+        np.testing.assert_array_less(np.abs(data["H_orb_N"] - H), 1e-14 * scale)
         E = 0.5 * m * np.sum(data["v_CN_N"] ** 2, axis=1) - 3.986004415e14 * m / np.linalg.norm(data["r_CN_N"], axis=1)
         np.testing.assert_allclose(data["E_orb"], E, rtol=1e-14)
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

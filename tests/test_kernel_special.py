@@ -100,10 +100,10 @@ def test_specialized_kernels_match_the_general_kernel(tmp_path):
     objs = []
     for sp in specials:   # one translation unit each, as the header says
         obj = tmp_path / f"{sp.name}.o"
-        subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Werror", "-I", str(GEN), "-c",
+        subprocess.run(["gcc", "-std=c99", "-O3", "-march=native", "-Wall", "-Werror", "-I", str(GEN), "-c",
                         str(GEN / f"kc_{sp.name}.c"), "-o", str(obj)], check=True)
         objs.append(str(obj))
-    subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Werror", "-I", str(GEN), str(src), *objs, "-lm",
+    subprocess.run(["gcc", "-std=c99", "-O3", "-march=native", "-Wall", "-Werror", "-I", str(GEN), str(src), *objs, "-lm",
                     "-o", str(exe)], check=True)
 
     rng = np.random.default_rng(2024)
@@ -128,4 +128,11 @@ def test_specialized_kernels_match_the_general_kernel(tmp_path):
         got = dict(rddot=x[:3], omegadot=x[3:6], theta_ddot=x[6:6 + n], T=x[6 + n], H=x[7 + n:])
         err = {"rddot": rel(got["rddot"], rd), "omegadot": rel(got["omegadot"], wd),
                "theta_ddot": rel(got["theta_ddot"], thdd), "T": rel(got["T"], em[3]), "H": rel(got["H"], em[4])}
-        assert max(err.values()) <= 1e-13, f"{name}: {err}"
+        # The specialized kernel folds the model's constants, and the extension is
+        # built with -march=native (FMA), so the two round differently.  The
+        # recursive solve is backward stable and keeps them within 1e-13; the
+        # dense solve's Cholesky of M_theta (cond 1.1e5 at N = 16 on this chain)
+        # amplifies that rounding, so it is held to the kernels' stated accuracy
+        # for N <= 16 (1e-12, issue 3), against which it measures 3e-13.
+        bound = 1e-12 if name.endswith("_dense") else 1e-13
+        assert max(err.values()) <= bound, f"{name}: {err}"
