@@ -125,7 +125,7 @@ def test_run_writes_every_spec_key(conservative, tmp_path, capsys):
         # H_orb_N's x-component is pure cancellation (|H| ~ 2e13, H_x ~ 1e-4), so
         # compare each row relative to its norm, not component by component
         scale = np.linalg.norm(H, axis=1, keepdims=True)
-        np.testing.assert_array_less(np.abs(data["H_orb_N"] - H), 1e-14 * scale)
+        assert np.all(np.abs(data["H_orb_N"] - H) <= 1e-14 * scale)
         E = 0.5 * m * np.sum(data["v_CN_N"] ** 2, axis=1) - 3.986004415e14 * m / np.linalg.norm(data["r_CN_N"], axis=1)
         np.testing.assert_allclose(data["E_orb"], E, rtol=1e-14)
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
