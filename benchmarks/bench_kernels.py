@@ -98,6 +98,7 @@ def _build(out: Path, cmd: list[str], sources: list[Path]) -> Path:
             and all(out.stat().st_mtime > s.stat().st_mtime for s in sources)):
         return out
     print(f"compiling {out.name} ...", flush=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True)
     stamp.write_text(text)
