@@ -128,7 +128,7 @@ def build_pinocchio(wheel_lib: bool) -> Path:
 SPECIAL_RE = re.compile(r"^int kc_(\w+)_accelerations\(", re.M)
 # kernels generated for the benchmarked chain are named [<family>_]panel_n<N>[_<variant>]
 # (templates/specializations.py): family "" is the specialized recursive kernel, e.g.
-# panel_n4_dense -> kanechain-c-special-dense; sympy_panel_n2 -> kanechain-c-sympy
+# panel_n2_dense -> kanechain-c-special-dense; sympy_panel_n2 -> kanechain-c-sympy
 SPECIAL_NAME = re.compile(r"^(?:(\w+?)_)?panel_n(\d+)(?:_(\w+))?$")
 
 

@@ -26,17 +26,6 @@ void kc_panel_n1_recursive_effector_terms(const kc_model *m, double *ws, int cha
 void kc_panel_n1_recursive_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
 void kc_panel_n1_recursive_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
 
-/* paper's hub (Table 3) and 1 flexible-panel subpanel(s) (Table 7), dense solver */
-size_t kc_panel_n1_dense_workspace_doubles(const kc_model *m);
-void kc_panel_n1_dense_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
-void kc_panel_n1_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
-int kc_panel_n1_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n1_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
-int kc_panel_n1_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n1_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
-void kc_panel_n1_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
-void kc_panel_n1_dense_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
-
 /* paper's hub (Table 3) and 2 flexible-panel subpanel(s) (Table 7), recursive solver */
 size_t kc_panel_n2_recursive_workspace_doubles(const kc_model *m);
 void kc_panel_n2_recursive_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
@@ -47,17 +36,6 @@ int kc_panel_n2_recursive_accelerations(const kc_model *m, double *ws, const dou
 void kc_panel_n2_recursive_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
 void kc_panel_n2_recursive_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
 void kc_panel_n2_recursive_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
-
-/* paper's hub (Table 3) and 2 flexible-panel subpanel(s) (Table 7), dense solver */
-size_t kc_panel_n2_dense_workspace_doubles(const kc_model *m);
-void kc_panel_n2_dense_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
-void kc_panel_n2_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
-int kc_panel_n2_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n2_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
-int kc_panel_n2_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n2_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
-void kc_panel_n2_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
-void kc_panel_n2_dense_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
 
 /* paper's hub (Table 3) and 4 flexible-panel subpanel(s) (Table 7), recursive solver */
 size_t kc_panel_n4_recursive_workspace_doubles(const kc_model *m);
@@ -70,60 +48,27 @@ void kc_panel_n4_recursive_effector_terms(const kc_model *m, double *ws, int cha
 void kc_panel_n4_recursive_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
 void kc_panel_n4_recursive_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
 
-/* paper's hub (Table 3) and 4 flexible-panel subpanel(s) (Table 7), dense solver */
-size_t kc_panel_n4_dense_workspace_doubles(const kc_model *m);
-void kc_panel_n4_dense_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
-void kc_panel_n4_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
-int kc_panel_n4_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n4_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
-int kc_panel_n4_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n4_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
-void kc_panel_n4_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
-void kc_panel_n4_dense_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
+/* paper's hub (Table 3) and 1 flexible-panel subpanel(s) (Table 7), dense solver */
+size_t kc_panel_n1_dense_workspace_doubles(const kc_model *m);
+void kc_panel_n1_dense_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
+void kc_panel_n1_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
+int kc_panel_n1_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
+void kc_panel_n1_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
+int kc_panel_n1_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
+void kc_panel_n1_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
+void kc_panel_n1_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
+void kc_panel_n1_dense_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
 
-/* paper's hub (Table 3) and 8 flexible-panel subpanel(s) (Table 7), recursive solver */
-size_t kc_panel_n8_recursive_workspace_doubles(const kc_model *m);
-void kc_panel_n8_recursive_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
-void kc_panel_n8_recursive_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
-int kc_panel_n8_recursive_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n8_recursive_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
-int kc_panel_n8_recursive_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n8_recursive_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
-void kc_panel_n8_recursive_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
-void kc_panel_n8_recursive_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
-
-/* paper's hub (Table 3) and 8 flexible-panel subpanel(s) (Table 7), dense solver */
-size_t kc_panel_n8_dense_workspace_doubles(const kc_model *m);
-void kc_panel_n8_dense_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
-void kc_panel_n8_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
-int kc_panel_n8_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n8_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
-int kc_panel_n8_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n8_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
-void kc_panel_n8_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
-void kc_panel_n8_dense_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
-
-/* paper's hub (Table 3) and 16 flexible-panel subpanel(s) (Table 7), recursive solver */
-size_t kc_panel_n16_recursive_workspace_doubles(const kc_model *m);
-void kc_panel_n16_recursive_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
-void kc_panel_n16_recursive_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
-int kc_panel_n16_recursive_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n16_recursive_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
-int kc_panel_n16_recursive_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n16_recursive_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
-void kc_panel_n16_recursive_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
-void kc_panel_n16_recursive_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
-
-/* paper's hub (Table 3) and 16 flexible-panel subpanel(s) (Table 7), dense solver */
-size_t kc_panel_n16_dense_workspace_doubles(const kc_model *m);
-void kc_panel_n16_dense_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
-void kc_panel_n16_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
-int kc_panel_n16_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n16_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
-int kc_panel_n16_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
-void kc_panel_n16_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
-void kc_panel_n16_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
-void kc_panel_n16_dense_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
+/* paper's hub (Table 3) and 2 flexible-panel subpanel(s) (Table 7), dense solver */
+size_t kc_panel_n2_dense_workspace_doubles(const kc_model *m);
+void kc_panel_n2_dense_kinematics(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot);
+void kc_panel_n2_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
+int kc_panel_n2_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
+void kc_panel_n2_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
+int kc_panel_n2_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
+void kc_panel_n2_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
+void kc_panel_n2_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
+void kc_panel_n2_dense_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
 
 #ifdef __cplusplus
 }

@@ -14,8 +14,14 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-SPECIAL_SIZES = (1, 2, 4, 8, 16)
-SOLVERS = ("recursive", "dense")
+# Only where the benchmark shows they pay (make bench, benchmarks/results.md;
+# general vs specialized kernel, C loop): recursive 210 -> 131 ns at N = 1,
+# 301 -> 221 at N = 2, 490 -> 414 at N = 4, but 847 vs 870 at N = 8 and
+# 1600 vs 1728 at N = 16; dense 231 -> 145 at N = 1, 374 -> 352 at N = 2,
+# 663 vs 717 at N = 4, 1310 vs 1340 at N = 8.  Beyond a few bodies the loop
+# work dominates and folding constants no longer helps.
+SPECIALIZED = {"recursive": (1, 2, 4), "dense": (1, 2)}
+SPECIAL_SIZES = tuple(sorted({n for sizes in SPECIALIZED.values() for n in sizes}))
 
 HUB_MASS = 1000.0                                               # Table 3
 HUB_INERTIA = ((3750.0, 0.0, 0.0), (0.0, 3750.0, 0.0), (0.0, 0.0, 1500.0))
@@ -55,7 +61,7 @@ class Special:
 def specials() -> list[Special]:
     return [Special(f"panel_n{n}_{solver}", solver, panel_model(n),
                     f"paper's hub (Table 3) and {n} flexible-panel subpanel(s) (Table 7), {solver} solver")
-            for n in SPECIAL_SIZES for solver in SOLVERS]
+            for solver, sizes in SPECIALIZED.items() for n in sizes]
 
 
 def c_number(x: float) -> str:
