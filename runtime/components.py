@@ -72,7 +72,6 @@ class Hinge:
 
 
 HINGE_KEYS = tuple(f.name for f in fields(Hinge))
-HINGE_NUMBERS = HINGE_KEYS[:-1]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -391,19 +390,14 @@ def read_hinge(t, profiles: dict, dof: str) -> dict:
     """The hinge keys of one DOF's table as keyword arguments of ``Hinge``;
     its optional ``[profile]`` table goes into ``profiles[dof]``."""
     from .errors import within
-    from .loader import profile_from_table  # the loader imports this module lazily
+    from .loader import hinge_inputs  # the loader imports this module lazily
 
-    kw = {key: t.number(key, 0.0) for key in HINGE_NUMBERS}
-    kw["locked"] = t.boolean("locked", False)
-    p = t.table("profile")
-    if p is not None:
-        for key in ("theta_ref", "theta_dot_ref"):
-            if t.has(key):
-                raise ModelError(t.key(key), "give theta_ref/theta_dot_ref or a [profile], not both")
-        profile = profile_from_table(p)
+    kw, profile = hinge_inputs(t)
+    if profile is not None:
+        where = t.key("profile")
         if kw["locked"]:
-            raise ModelError(p.where, "a locked hinge takes no reference profile")
-        with within(p.where):
+            raise ModelError(where, "a locked hinge takes no reference profile")
+        with within(where):
             profile.segments(kw["theta"])  # a travel too short for the profile fails here
         profiles[dof] = profile
     return kw

@@ -268,13 +268,11 @@ def _component_builders() -> dict:
 BODY_NUMBERS = ("theta", "theta_dot", "k", "c", "u_motor", "theta_ref", "theta_dot_ref")
 
 
-def _body(t: Table):
-    kw = dict(mass=t.number("mass"), I_Sc_S=t.matrix("I_Sc_S"), r_ScS_S=t.vector("r_ScS_S"),
-              r_SP_P=t.vector("r_SP_P"), s_hat_S=t.vector("s_hat_S"),
-              dcm_S0P=t.matrix("dcm_S0P", np.eye(3)), locked=t.boolean("locked", False))
-    for key in BODY_NUMBERS:
-        kw[key] = t.number(key, 0.0)
-    body = Body(where=t.where, **kw)
+def hinge_inputs(t: Table):
+    """The hinge keys of a body's (or a component DOF's) table, as Body keyword
+    arguments, and its optional ``[profile]`` (a Profile or None)."""
+    kw = {key: t.number(key, 0.0) for key in BODY_NUMBERS}
+    kw["locked"] = t.boolean("locked", False)
     profile = None
     p = t.table("profile")
     if p is not None:
@@ -282,6 +280,15 @@ def _body(t: Table):
             if t.has(key):
                 raise ModelError(t.key(key), "give theta_ref/theta_dot_ref or a [profile], not both")
         profile = profile_from_table(p)
+    return kw, profile
+
+
+def _body(t: Table):
+    kw = dict(mass=t.number("mass"), I_Sc_S=t.matrix("I_Sc_S"), r_ScS_S=t.vector("r_ScS_S"),
+              r_SP_P=t.vector("r_SP_P"), s_hat_S=t.vector("s_hat_S"),
+              dcm_S0P=t.matrix("dcm_S0P", np.eye(3)))
+    hinge, profile = hinge_inputs(t)
+    body = Body(where=t.where, **kw, **hinge)
     t.finish()
     return body, profile
 
