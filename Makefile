@@ -11,12 +11,16 @@ $(VENV)/bin/activate:
 	$(PY) -m venv $(VENV)
 	$(VPIP) install -q --upgrade pip
 
-# Reinstall only when the package's sources changed since the last install.
-SOURCES := pyproject.toml $(shell find runtime derivation generated templates \
-	-name '*.py' -o -name '*.pyx' -o -name '*.c' -o -name '*.h' -o -name '*.jinja' 2>/dev/null)
+# An editable install: the package's Python files are imported from this
+# working tree, so plain `pytest` tests what is checked out.  The compiled
+# extensions are built in place (next to their sources, in generated/ and
+# runtime/simulation/); rebuild only when their sources or the build
+# settings changed.
+COMPILED := pyproject.toml $(shell find runtime generated \
+	-name '*.pyx' -o -name '*.pxd' -o -name '*.c' -o -name '*.h' 2>/dev/null)
 
-$(VENV)/.installed: $(VENV)/bin/activate $(SOURCES)
-	$(VPIP) install -q ".[test]"
+$(VENV)/.installed: $(VENV)/bin/activate $(COMPILED)
+	$(VPIP) install -q -e ".[test]"
 	touch $@
 
 install: $(VENV)/.installed
@@ -37,7 +41,7 @@ derive: $(VENV)/bin/activate
 
 # the bench extra (Pinocchio, Basilisk, Eigen headers) on top of the test install
 $(VENV)/.bench-installed: $(VENV)/.installed
-	$(VPIP) install -q ".[bench]"
+	$(VPIP) install -q -e ".[bench]"
 	touch $@
 
 bench: $(VENV)/.bench-installed
@@ -51,3 +55,4 @@ scenarios: install
 
 clean:
 	rm -rf build *.egg-info
+	find runtime generated -name '*.so' -delete

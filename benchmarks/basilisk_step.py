@@ -1,6 +1,6 @@
 """Integration cost per RK4 step, in process, and whole-process wall time:
 Basilisk's Spacecraft + SpinningBodyNDOFStateEffector against kanechain on the
-same flexible-panel model (``benchmarks/panel.py``), measured in the same run.
+same flexible-panel model (``tests/support/panel.py``), measured in the same run.
 
     python -m benchmarks.basilisk_step            # the issue's figures (minutes at n = 64)
     python -m benchmarks.basilisk_step --quick    # a few seconds, to check it works
@@ -36,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .basilisk_model import HubState, build_basilisk, run_basilisk
-from .panel import HUB_OMEGA, panel_model, panel_scenario_toml
+from tests.support.basilisk_model import HubState, build_basilisk, run_basilisk
+from tests.support.panel import HUB_OMEGA, panel_model, panel_scenario_toml
 from .results_io import RESULTS, merge_rows
 
 HERE = Path(__file__).resolve().parent
@@ -65,7 +65,7 @@ def kanechain_ns_per_step(n: int, dt: float, duration: float, repeats: int) -> l
     """The same measurement through kanechain's compiled loop: build and start
     (not timed), then ``advance`` piece by piece.  A row is recorded once per
     piece only, like Basilisk's run without recorders."""
-    from kanechain.integrate import build, initial_state
+    from kanechain.simulation.integrate import build, initial_state
     from kanechain.scenario import HubState as KcHubState, Scenario, Simulation
 
     steps = int(round(duration / dt))

@@ -1,6 +1,6 @@
 """Kernel benchmark: ns per full state-derivative evaluation (one call
 computing rddot_BN_B, omegadot_BN_B and every theta_ddot) of the chain of
-``benchmarks/kernel_chain.py`` for N = 1, 2, 4, ..., 64, all measured in one
+``tests/support/kernel_chain.py`` for N = 1, 2, 4, ..., 64, all measured in one
 run, with a check that every implementation computes the same numbers.
 
     python -m benchmarks.bench_kernels            # the figures (a few minutes)
@@ -61,7 +61,7 @@ import numpy as np
 from kanechain.derivation.model import Model
 from kanechain.derivation.reference import accelerations
 
-from .kernel_chain import SIZES, chain_model, chain_state
+from tests.support.kernel_chain import SIZES, chain_model, chain_state
 from .results_io import RESULTS, merge_rows
 
 HERE = Path(__file__).resolve().parent
@@ -271,7 +271,7 @@ def setup_info() -> dict:
 
 
 def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
-    from .pinocchio_model import (dump_text, kanechain_accelerations,
+    from tests.support.pinocchio_model import (dump_text, kanechain_accelerations,
                                   pinocchio_inputs, to_pinocchio)
     import pinocchio as pin
 

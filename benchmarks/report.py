@@ -43,7 +43,7 @@ def kernel_section(rows: list[dict]) -> list[str]:
     cols = [i for i in KERNEL_ORDER if i in impls] + sorted(impls - set(KERNEL_ORDER))
     out = ["## Kernel: one full state-derivative evaluation", "",
            "One chain of N flexible-panel subpanels on the paper's hub "
-           "(`benchmarks/kernel_chain.py`), random state; median ns per evaluation, "
+           "(`tests/support/kernel_chain.py`), random state; median ns per evaluation, "
            f"and in parentheses the ratio to `{BASELINE}` (Pinocchio's C++ `aba`, "
            "header-only, -O3 -march=native) of the same run. "
            "`benchmarks/bench_kernels.py` describes each implementation.", "",

@@ -2,8 +2,8 @@
 
 Exit status: 0 success; 1 the integration failed or ``verify --tol`` found
 a drift above the tolerance; 2 bad input (one line naming file, table, key;
-nothing written).  Only what a command needs is imported: ``run`` loads no
-plotting or symbolic library.
+nothing written).  ``run`` loads no plotting or symbolic library (matplotlib
+is imported by the figure functions when they draw, tqdm when a bar shows).
 """
 
 from __future__ import annotations
@@ -12,6 +12,14 @@ import argparse
 import sys
 import time
 from pathlib import Path
+
+from .analysis import verify
+from .analysis.advice import step_warning
+from .analysis.plotting import all_figures, conservation_figure
+from .derivation.model import ModelError
+from .scenario.loader import load
+from .simulation.integrate import IntegrationError, run
+from .simulation.trajectory import load as load_trajectory
 
 BAD_INPUT = 2
 
@@ -65,10 +73,6 @@ class _Progress:
 
 
 def _simulate(path: str, quiet: bool):
-    from .advice import step_warning
-    from .integrate import run
-    from .loader import load
-
     scenario = load(path)
     warn = step_warning(scenario)
     if warn:
@@ -93,8 +97,6 @@ def cmd_run(args) -> int:
     _, traj = _simulate(args.scenario, args.quiet)
     out = Path(args.output)
     if not out.parent.is_dir():
-        from .derivation.model import ModelError
-
         raise ModelError("-o", f"folder {str(out.parent)!r} does not exist", out.name)
     traj.save(out)
     if not args.quiet:
@@ -104,9 +106,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from . import verify
-    from .trajectory import load as load_trajectory
-
     if args.input.endswith(".npz"):
         traj = load_trajectory(args.input)
     else:
@@ -118,7 +117,7 @@ def cmd_verify(args) -> int:
     if warn:
         print(warn, file=sys.stderr)
     if args.plot:
-        verify.plot(traj, args.plot)
+        conservation_figure(traj, args.plot)
         print(f"wrote {args.plot}")
     if args.tol is not None:
         bad = [d for d in ds if d.expected_constant and d.relative and d.max > args.tol]
@@ -130,9 +129,6 @@ def cmd_verify(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .plotting import all_figures
-    from .trajectory import load as load_trajectory
-
     traj = load_trajectory(args.trajectory)
     for path in all_figures(traj, args.output):
         print(f"wrote {path}")
@@ -141,12 +137,6 @@ def cmd_plot(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    from .derivation.model import ModelError
-
-    try:
-        from .integrate import IntegrationError
-    except ImportError:  # the compiled loop is missing: only plot/verify of .npz work
-        IntegrationError = RuntimeError
     try:
         return {"run": cmd_run, "verify": cmd_verify, "plot": cmd_plot}[args.command](args)
     except ModelError as err:

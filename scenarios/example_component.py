@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from kanechain import components
-from kanechain.components import Hinge, dof_name, read_hinge, subtable
+from kanechain.components import Hinge
+from kanechain.scenario import readers
+from kanechain.scenario.tables import dof_name, read_hinge, subtable
 from kanechain.derivation.model import Body, Chain, Hub, Model
 
 
@@ -42,12 +43,12 @@ def _read_antenna(t):
     return chain, profiles
 
 
-components.EFFECTOR_TYPES["antenna"] = _read_antenna
+readers.EFFECTOR_TYPES["antenna"] = _read_antenna
 
 
 def slew_scenario():
     """The antenna on the paper's hub, its elevation profiled to 60 deg."""
-    from kanechain.profiles import SmoothedBangBang
+    from kanechain.scenario.profiles import SmoothedBangBang
     from kanechain.scenario import Scenario, Simulation
 
     hub = Hub(1000.0, np.diag([3750.0, 3750.0, 1500.0]))
@@ -87,7 +88,7 @@ def figure(traj, path):
 
 
 def main(argv=None):
-    from kanechain.integrate import run
+    from kanechain.simulation.integrate import run
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/example")

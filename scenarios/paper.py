@@ -41,7 +41,7 @@ CONSERVATIVE_DURATION = 100.0
 
 
 def load_arm():
-    from kanechain.loader import load
+    from kanechain.scenario.loader import load
 
     return load(ARM_FILE)
 
@@ -50,7 +50,7 @@ def load_panel(n_subpanels: int | None = None):
     """The paper's panel, or the same panel in n subpanels (panel_generator)."""
     import tomllib
 
-    from kanechain.loader import from_dict, load
+    from kanechain.scenario.loader import from_dict, load
 
     if n_subpanels is None or n_subpanels == 5:
         return load(PANEL_FILE)
@@ -86,7 +86,7 @@ def conservative_variant(scenario, omega0, theta_dot0: float, dt: float):
 
 
 def run(scenario):
-    from kanechain.integrate import run as integrate
+    from kanechain.simulation.integrate import run as integrate
 
     t0 = time.perf_counter()
     traj = integrate(scenario)

@@ -6,7 +6,7 @@ the compiler can fold the zeros and ones of coordinate axes and aligned
 frames.  The model is the benchmark's: the paper's hub (Table 3) carrying one
 chain of N flexible-panel subpanels (Table 7), hinge axes alternating bending
 (x) and torsion (y), the first hinge on the hub's face at [0, 1.5, 2.85] m
-(benchmarks/kernel_chain.py builds the same model; a test checks they agree).
+(tests/support/kernel_chain.py builds the same model; a test checks they agree).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ import pytest
 from kanechain.derivation.model import Body, Chain, Hub, Model
 from kanechain.derivation.reference import accelerations, energy_momentum, mrp_rate, mrp_to_dcm
 
-from benchmarks.basilisk_model import HubState, Loads, run_basilisk
+from .support.basilisk_model import HubState, Loads, run_basilisk
 
 
 # ---------------------------------------------------------------- random models
@@ -225,7 +225,7 @@ def _runtime_scenario(seed, sizes, *, duration, inputs=True, massless_first=Fals
 
 
 def _runtime_cases():
-    from kanechain.orbit import Orbit
+    from kanechain.scenario.orbit import Orbit
     from kanechain.scenario import CenterOfMass, PointB
 
     leo_r = [-4020338.690396649, 7490566.741852513, 5248299.211589362]
@@ -267,7 +267,7 @@ def _panel_scenario():
     theta_ddot, only while this panel passed t = 9.4..11.3 s.)"""
     from kanechain.scenario import HubState as KcHubState, Scenario, Simulation
 
-    from benchmarks.panel import HUB_OMEGA, panel_model
+    from .support.panel import HUB_OMEGA, panel_model
 
     return Scenario(model=panel_model(16), simulation=Simulation(duration=20.0, dt=0.01, output_dt=0.1),
                     hub_state=KcHubState(omega_BN_B=HUB_OMEGA), name="panel 16")
@@ -275,9 +275,9 @@ def _panel_scenario():
 
 @pytest.mark.parametrize("case", RUNTIME_CASES + ["panel16"])
 def test_basilisk_matches_kanechain_runtime(case):
-    from kanechain.integrate import run
+    from kanechain.simulation.integrate import run
 
-    from benchmarks.basilisk_model import from_scenario
+    from .support.basilisk_model import from_scenario
 
     scenario = _panel_scenario() if case == "panel16" else _runtime_scenario(**_runtime_cases()[case])
     sim = scenario.simulation

@@ -12,8 +12,8 @@ import pytest
 
 from kanechain import cli
 from kanechain.cli import main
-from kanechain.trajectory import SPEC_KEYS
-from kanechain.trajectory import load as load_trajectory
+from kanechain.simulation.trajectory import SPEC_KEYS
+from kanechain.simulation.trajectory import load as load_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -115,7 +115,7 @@ def test_run_writes_every_spec_key(conservative, tmp_path, capsys):
         assert int(data["format"]) == 1 and str(data["name"]) == "two bodies, springs, gravity"
         assert data["nonconservative"].shape == (0,)
         # r_CN_N = r_BN_N + [NB] c: C moves on the orbit given
-        from kanechain.orbit import Orbit
+        from kanechain.scenario.orbit import Orbit
         r0, v0 = Orbit(a=7500e3, e=0.05, i=0.3, f=1.0).state(3.986004415e14)
         np.testing.assert_allclose(data["r_CN_N"][0], r0, rtol=1e-15, atol=1e-8)
         np.testing.assert_allclose(data["v_CN_N"][0], v0, rtol=1e-15, atol=1e-11)
@@ -211,9 +211,9 @@ def test_integration_failure_exits_1_and_writes_nothing(tmp_path, capsys):
 
 
 def test_trajectory_write_is_atomic(conservative, tmp_path, monkeypatch):
-    from kanechain import trajectory
-    from kanechain.integrate import run
-    from kanechain.loader import load
+    from kanechain.simulation import trajectory
+    from kanechain.simulation.integrate import run
+    from kanechain.scenario.loader import load
     traj = run(load(conservative))
     out = tmp_path / "t.npz"
 
@@ -236,8 +236,8 @@ def test_bad_trajectory_file_is_bad_input(conservative, tmp_path, capsys):
 
 
 def test_trajectory_round_trip(conservative, tmp_path):
-    from kanechain.integrate import run
-    from kanechain.loader import load
+    from kanechain.simulation.integrate import run
+    from kanechain.scenario.loader import load
     a = run(load(conservative))
     a.save(tmp_path / "t.npz")
     b = load_trajectory(tmp_path / "t.npz")
@@ -276,8 +276,8 @@ def test_progress_bar_only_after_a_second(monkeypatch, capsys):
 
 
 def test_progress_callback_sees_the_run_advance(conservative):
-    from kanechain.integrate import run
-    from kanechain.loader import load
+    from kanechain.simulation.integrate import run
+    from kanechain.scenario.loader import load
     seen = []
     traj = run(load(conservative), progress=lambda t, steps, elapsed: seen.append((t, steps)))
     assert seen[-1] == (2.0, 2000)

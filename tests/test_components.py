@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from kanechain import components as comp
-from kanechain import loader
+from kanechain.scenario import loader
 from kanechain.derivation.model import Body, Chain, Hub, Model, ModelError
 from kanechain.derivation.reference import accelerations, chain_kinematics, energy_momentum, tilde
 

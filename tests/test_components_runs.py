@@ -13,12 +13,9 @@ import numpy as np
 import pytest
 
 from kanechain import components as comp
-from kanechain import loader
 from kanechain.derivation.model import Hub, Model
-from kanechain.scenario import HubState, Scenario, Simulation
-
-pytest.importorskip("kanechain._integrate", reason="the compiled integrator is not built")
-from kanechain.integrate import run  # noqa: E402
+from kanechain.scenario import HubState, Scenario, Simulation, loader
+from kanechain.simulation.integrate import run
 
 HEAD = """
 [simulation]
@@ -437,7 +434,7 @@ def test_components_without_damping_conserve_all_four(name):
                                     spin_axis_B=[0.6, 0.0, 0.8], r_WB_B=[0.2, -0.3, 0.4])
     hub = Hub(500.0, np.array([[400.0, 5.0, -3.0], [5.0, 450.0, 2.0], [-3.0, 2.0, 350.0]]), [0.05, 0.02, -0.04])
     model = Model(hub, [chain])
-    from kanechain.orbit import Orbit
+    from kanechain.scenario.orbit import Orbit
     from kanechain.scenario import Gravity
     scenario = Scenario(model=model, simulation=Simulation(duration=2.0, dt=0.001, output_dt=0.1),
                         hub_state=HubState(omega_BN_B=rng.uniform(-0.02, 0.02, 3),
@@ -449,23 +446,10 @@ def test_components_without_damping_conserve_all_four(name):
     assert all(v < 1e-12 for v in d.values()), d
 
 
-def _example():
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "scenarios" / "example_component.py"
-    spec = importlib.util.spec_from_file_location("example_component", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["example_component"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_readme_example_component_from_python_and_file():
+def test_readme_example_component_from_python_and_file(example_component):
     """The README's new component: the Python function, its file reader and
     a profiled slew (the internal motion leaves the momentum at zero)."""
-    ex = _example()
+    ex = example_component
     text = HEAD.replace("omega_BN_B = [0.01, -0.02, 0.015]", "") + """
 [[effector]]
 type = "antenna"

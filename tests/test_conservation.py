@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from kanechain.derivation.model import Chain, Model
-from kanechain.integrate import run
+from kanechain.simulation.integrate import run
 from kanechain.scenario import Scenario
-from kanechain.testing import random_scenario
-from kanechain.verify import drifts
+from .support.scenarios import random_scenario
+from kanechain.analysis.verify import drifts
 
 DRIFT_BOUND = 1e-13
 

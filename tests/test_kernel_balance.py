@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from kanechain.generated._kernels import Kernel
-from test_kernel_equivalence import SOLVERS, random_model, random_state
+from .support.kernels import SOLVERS, random_model, random_state
 
 H = 1e-5
 

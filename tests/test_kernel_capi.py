@@ -18,7 +18,7 @@ import pytest
 
 from kanechain.generated import _kernels
 from kanechain.generated._kernels import Kernel
-from test_kernel_equivalence import SOLVERS, random_model, random_state
+from .support.kernels import SOLVERS, random_model, random_state
 
 ROOT = Path(__file__).resolve().parents[1]
 P = ctypes.c_void_p

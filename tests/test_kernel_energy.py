@@ -7,7 +7,7 @@ import pytest
 
 from kanechain.derivation import reference as ref
 from kanechain.generated._kernels import Kernel
-from test_kernel_equivalence import random_model, random_state, rel
+from .support.kernels import random_model, random_state, rel
 
 
 @pytest.mark.parametrize("lengths", [[1], [3], [2, 5, 1], [16], [64]], ids=str)

@@ -31,7 +31,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from benchmarks.kernel_chain import chain_model, chain_state
+from .support.kernel_chain import chain_model, chain_state
 from kanechain.derivation import highprec, reference
 from kanechain.derivation.samples import random_model, random_state
 from kanechain.generated._kernels import Kernel

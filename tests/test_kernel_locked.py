@@ -16,7 +16,7 @@ import pytest
 
 from kanechain.derivation import reference as ref
 from kanechain.generated._kernels import Kernel
-from test_kernel_equivalence import SOLVERS, assert_close, random_model, random_state, rel, tolerance
+from .support.kernels import SOLVERS, assert_close, random_model, random_state, rel, tolerance
 
 
 def reduced_reference(model, s):

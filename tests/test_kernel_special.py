@@ -4,14 +4,13 @@ Each specialized kernel is compiled with a small C caller (as the benchmark
 does) and evaluated at random states; the general kernel, through Python,
 with the same model, must agree to rounding: the arithmetic is the same apart
 from the constants the compiler folds (1e-13 relative).  The baked-in model
-must be the benchmark's chain (benchmarks/kernel_chain.py).
+must be the benchmark's chain (tests/support/kernel_chain.py).
 """
 
 from __future__ import annotations
 
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +18,7 @@ import pytest
 
 from kanechain.generated._kernels import Kernel
 from kanechain.templates import specializations as spz
-from test_kernel_equivalence import rel
+from .support.kernels import rel
 
 ROOT = Path(__file__).resolve().parents[1]
 GEN = ROOT / "generated"
@@ -76,11 +75,8 @@ def state(rng, n):
 
 
 def test_special_model_is_the_benchmark_chain():
-    sys.path.insert(0, str(ROOT))
-    try:
-        from benchmarks.kernel_chain import chain_model
-    finally:
-        sys.path.remove(str(ROOT))
+    from .support.kernel_chain import chain_model
+
     for n in spz.SPECIAL_SIZES:
         a, b = spz.panel_model(n), chain_model(n)
         assert a.hub.mass == b.hub.mass and np.array_equal(a.hub.I_Bc_B, b.hub.I_Bc_B)

@@ -21,7 +21,7 @@ import pytest
 from kanechain.generated._kernels import Kernel
 from kanechain.templates import specializations as spz
 from kanechain.templates import sympy_kernels as syk
-from test_kernel_equivalence import random_model, random_state, rel
+from .support.kernels import random_model, random_state, rel
 
 ROOT = Path(__file__).resolve().parents[1]
 GEN = ROOT / "generated"

@@ -1,13 +1,33 @@
 """The benchmark's results file: several scripts merge rows into one
 results.json in one `make bench` run, and results.md is rendered from it.
-No timing here (speed is measured by `make bench`, not by tests)."""
+No timing here (speed is measured by `make bench`, not by tests).
+
+The benchmarks are run as modules from the repository root, never imported
+into the test process: ``merge_rows`` runs ``benchmarks.results_io`` in a
+child Python, ``render`` runs ``python -m benchmarks.report``."""
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
-from benchmarks.report import render
-from benchmarks.results_io import merge_rows
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def merge_rows(rows, path, **extra):
+    code = ("import json, sys; from pathlib import Path; from benchmarks.results_io import merge_rows; "
+            "a = json.loads(sys.argv[1]); merge_rows(a['rows'], Path(a['path']), **a['extra'])")
+    args = json.dumps(dict(rows=rows, path=str(path), extra=extra))
+    subprocess.run([sys.executable, "-c", code, args], cwd=ROOT, check=True)
+
+
+def render(path) -> str:
+    out = Path(path).with_suffix(".md")
+    subprocess.run([sys.executable, "-m", "benchmarks.report", "--results", str(path), "--out", str(out)],
+                   cwd=ROOT, check=True, capture_output=True)
+    return out.read_text()
 
 
 def kernel_row(impl, n, ns, diff=1e-15):

@@ -3,7 +3,7 @@
 Two independent formulations of the same dynamics (Featherstone's ABA on a
 free-flyer tree, and the paper's backsubstitution recursion) must give the
 same hub and hinge accelerations; this proves the mapping of
-benchmarks/pinocchio_model.py that the benchmark relies on, and the
+tests/support/pinocchio_model.py that the benchmark relies on, and the
 reference once more.  Parameters are random and general (unit axes in any
 direction, CoM offsets off the axes, full inertia tensors, hub CoM offset,
 nonzero rates, torques and external loads), seeded.
@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from benchmarks.pinocchio_model import aba_accelerations, pinocchio_inputs, to_pinocchio
+from .support.pinocchio_model import aba_accelerations, pinocchio_inputs, to_pinocchio
 from kanechain.derivation.model import Body, Chain, Hub, Model
 from kanechain.derivation.reference import accelerations, prv_dcm
 

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kanechain.advice import fastest_rate, step_warning, system_matrices
+from kanechain.analysis.advice import fastest_rate, step_warning, system_matrices
 from kanechain.cli import main
 from kanechain.derivation.model import Body, Chain, Hub, Model
 from kanechain.derivation.reference import energy_momentum
-from kanechain.loader import load
+from kanechain.scenario.loader import load
 from kanechain.scenario import HubState, Scenario, Simulation
-from kanechain.testing import random_scenario
+from .support.scenarios import random_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -11,15 +11,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from kanechain.controller import MrpPD
+from kanechain.scenario.controller import MrpPD
 from kanechain.derivation.model import Chain, Model
 from kanechain.derivation.reference import energy_momentum, mrp_to_dcm
-from kanechain.integrate import IntegrationError, build, initial_state, run
-from kanechain.orbit import Orbit
-from kanechain.profiles import BangBang, SmoothedBangBang
-from kanechain.reference_loop import ReferenceLoop
+from kanechain.simulation.integrate import IntegrationError, build, initial_state, run
+from kanechain.scenario.orbit import Orbit
+from kanechain.scenario.profiles import BangBang, SmoothedBangBang
+from .support.reference_loop import ReferenceLoop
 from kanechain.scenario import CenterOfMass, HubState, Loads, Scenario, Simulation
-from kanechain.testing import fuse_locked, random_scenario
+from .support.scenarios import fuse_locked, random_scenario
 
 BLOCKS = {"r": slice(0, 3), "v": slice(3, 6), "sigma": slice(6, 9), "omega": slice(9, 12)}
 
@@ -125,7 +125,7 @@ def test_zero_order_hold_holds_between_samples():
     sc2 = everything_on(6, (2,), period=0.0, dt=1e-2, duration=0.2, output_dt=1e-2)
     t2 = run(sc2)
     K, P = sc2.controller.gains(sc2.model)
-    from kanechain.controller import torque
+    from kanechain.scenario.controller import torque
     for k in (0, 9, 20):
         np.testing.assert_allclose(
             t2.L_ctrl_B[k], torque(t2.sigma_BN[k], t2.omega_BN_B[k], sc2.controller.sigma_RN, K, P),
@@ -135,7 +135,7 @@ def test_zero_order_hold_holds_between_samples():
 def test_references_recorded_are_the_profiles():
     sc = everything_on(7, (3,), dt=1e-3, duration=0.1, output_dt=1e-3)
     traj = run(sc)
-    from kanechain.profiles import evaluate
+    from kanechain.scenario.profiles import evaluate
     segs = sc.reference_segments()
     for k in range(0, len(traj.t), 7):
         for i in range(sc.model.n_total):

@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kanechain.controller import (MrpPD, gains_from_settling, largest_principal_inertia,
+from kanechain.scenario.controller import (MrpPD, gains_from_settling, largest_principal_inertia,
                                   mrp_subtract)
 from kanechain.derivation.model import Hub, Model, ModelError
 from kanechain.derivation.reference import mrp_to_dcm
-from kanechain.integrate import build, initial_state, run
-from kanechain.profiles import BangBang, Constant, SmoothedBangBang, evaluate
+from kanechain.simulation.integrate import build, initial_state, run
+from kanechain.scenario.profiles import BangBang, Constant, SmoothedBangBang, evaluate
 from kanechain.scenario import HubState, Scenario, Simulation
 
 P = np.polynomial.polynomial
@@ -99,7 +99,7 @@ def test_bang_bang_and_constant():
 
 def test_compiled_loop_evaluates_the_same_profiles():
     """kc_reference (C) against the Python evaluation at arbitrary stage times."""
-    from kanechain.testing import random_scenario
+    from .support.scenarios import random_scenario
     base = random_scenario(21, (3,), gravity=False, duration=1.0, dt=0.01)
     names = base.model.dof_names
     profiles = {names[0]: SmoothedBangBang(theta_final=2.0, a=3.0, T_s=0.1, t_start=0.05),
@@ -124,7 +124,7 @@ def test_compiled_loop_evaluates_the_same_profiles():
 
 def test_flexible_panel_gains_are_the_issues():
     """I_max = 18288 kg m^2, P = 731.52 N m s, K = 36.124 N m (issue 5)."""
-    from kanechain.loader import load
+    from kanechain.scenario.loader import load
     sc = load(ROOT / "scenarios" / "flexible_panel.toml")
     I_max = largest_principal_inertia(sc.model)
     assert I_max == pytest.approx(18288.0, rel=1e-12)

@@ -14,8 +14,8 @@ import pytest
 
 from kanechain.cli import main
 from kanechain.derivation.model import Body, Chain, Hub, Model, ModelError
-from kanechain.integrate import run
-from kanechain.loader import load
+from kanechain.simulation.integrate import run
+from kanechain.scenario.loader import load
 from kanechain.scenario import CenterOfMass, Gravity, HubState, Scenario, Simulation
 
 # The example of shared/spec/scenario-format.md, verbatim (comments included).
@@ -308,8 +308,8 @@ def test_missing_file_is_bad_input(tmp_path, capsys):
 def test_python_api_builds_the_same_run_as_the_file(tmp_path):
     """The file layer is thin: the same scenario written in Python gives the
     identical trajectory."""
-    from kanechain.profiles import SmoothedBangBang
-    from kanechain.controller import MrpPD
+    from kanechain.scenario.profiles import SmoothedBangBang
+    from kanechain.scenario.controller import MrpPD
     text = edit(BASE, (AFTER_BODY1, AFTER_BODY1 + PROFILE), (AFTER_HUB, AFTER_HUB + CONTROLLER))
     from_file = load(write(tmp_path, "s.toml", text))
     arm = Chain("arm", [

@@ -1,41 +1,27 @@
 """The paper's two scenarios (Sec. VI): the behaviour issue 5 asks of them,
 the panel generator, and their conservative variants (Fig. B1).
 
-The runs go through ``kanechain.integrate.run`` exactly as ``make
+The runs go through ``kanechain.simulation.integrate.run`` exactly as ``make
 scenarios`` does (``scenarios/paper.py``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
-import sys
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from kanechain import loader
-from kanechain.controller import mrp_subtract
+from kanechain.scenario import loader
+from kanechain.scenario.controller import mrp_subtract
 
-ROOT = Path(__file__).resolve().parents[1]
-SCEN = ROOT / "scenarios"
+from .support import SCENARIOS as SCEN
+from .support import scenario_script
 
-
-def _module(name: str):
-    spec = importlib.util.spec_from_file_location(name, SCEN / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-paper = _module("paper")
-generator = _module("panel_generator")
-
-pytest.importorskip("kanechain._integrate", reason="the compiled integrator is not built")
+paper = scenario_script("paper")
+generator = scenario_script("panel_generator")
 
 
 def rotation_angle(sigma_a, sigma_b) -> float:

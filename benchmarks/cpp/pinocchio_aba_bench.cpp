@@ -1,5 +1,5 @@
 // Times pinocchio::aba (LOCAL convention, with the external force on the
-// root) for the tree written by benchmarks/pinocchio_model.py:dump_text, and
+// root) for the tree written by tests/support/pinocchio_model.py:dump_text, and
 // prints its ddq so the Python driver can check it against the kanechain
 // kernel and the NumPy reference.
 //

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controller import mrp_subtract, torque
-from .derivation.reference import accelerations, energy_momentum, mrp_rate, mrp_to_dcm
-from .profiles import evaluate
-from .scenario import Scenario
+from kanechain.derivation.reference import accelerations, energy_momentum, mrp_rate, mrp_to_dcm
+from kanechain.scenario import Scenario
+from kanechain.scenario.controller import mrp_subtract, torque
+from kanechain.scenario.profiles import evaluate
 
 
 class ReferenceLoop:

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .derivation.model import Model, ModelError, _scalar, _vec
-from .derivation.reference import chain_kinematics, tilde
+from ..derivation.model import Model, ModelError, _scalar, _vec
+from ..derivation.reference import chain_kinematics, tilde
 
 
 @dataclass(frozen=True)

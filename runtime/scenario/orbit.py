@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .derivation.model import ModelError, _scalar
+from ..derivation.model import ModelError, _scalar
 
 
 @dataclass(frozen=True)

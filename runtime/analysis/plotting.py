@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
-from .trajectory import Trajectory
+from ..atomic import atomic_path
+from ..simulation.trajectory import Trajectory
+from .verify import drift
 
 
 def _pyplot():
@@ -33,8 +34,8 @@ def _title(traj: Trajectory, what: str) -> str:
 
 
 def conservation_figure(traj: Trajectory, path) -> None:
-    from .verify import drift
-
+    """Four panels like the paper's Fig. B1: orbital angular momentum and
+    energy, rotational angular momentum and energy, relative to t = 0."""
     plt = _pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     panels = [("H_orb_N", "orbital angular momentum", axes[0, 0]),

@@ -1,14 +1,14 @@
 """The system whose state derivative the kernel benchmark times: the
 paper's hub (Table 3) carrying one chain of N flexible-panel subpanels
-(Table 7, constants shared with benchmarks/panel.py).
+(Table 7, constants shared with tests/support/panel.py).
 
 Each of the N bodies is one subpanel (20 kg, inertia diag(21.75, 15.15,
 36.6) kg m^2 about its CoM, CoM [0, 1.8, 0] m from its hinge, next hinge
 [0, 3.6, 0] m further out; the first hinge on the hub's face as in
-benchmarks/panel.py), and the hinge axes alternate bending (x) and torsion
+tests/support/panel.py), and the hinge axes alternate bending (x) and torsion
 (y).  So N counts degrees of freedom and bodies alike, N = 1 is one hinged
 subpanel, and every body carries mass.  The Basilisk comparison
-(benchmarks/panel.py) instead gives each subpanel both axes on one hinge
+(tests/support/panel.py) instead gives each subpanel both axes on one hinge
 through a massless intermediate body, which needs N even; at equal N both
 algorithms do the same work per body either way.  The axes are exact
 coordinate axes, so Pinocchio gets its specialized RX/RY joints while the

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scenario import QUANTITIES, affected
-from .trajectory import Trajectory
+from ..scenario import QUANTITIES, affected
+from ..simulation.trajectory import Trajectory
 
 NEGLIGIBLE = 1e-9  # |X(0)| below this fraction of max |X(t)| counts as zero
 
@@ -70,11 +70,3 @@ def warning(traj: Trajectory) -> str | None:
     free = sorted(affected(traj.nonconservative), key=QUANTITIES.index)
     return ("warning: the scenario is not conservative (" + "; ".join(traj.nonconservative)
             + "): drift of " + ", ".join(free) + " is expected")
-
-
-def plot(traj: Trajectory, path) -> None:
-    """Four panels like the paper's Fig. B1: orbital angular momentum and
-    energy, rotational angular momentum and energy, relative to t = 0."""
-    from .plotting import conservation_figure
-
-    conservation_figure(traj, path)

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .derivation.model import Body, Chain, Hub, Model
-from .derivation.reference import prv_dcm, tilde
-from .orbit import Orbit
-from .scenario import Gravity, HubState, Loads, Scenario, Simulation
+from kanechain.derivation.model import Body, Chain, Hub, Model
+from kanechain.derivation.reference import prv_dcm, tilde
+from kanechain.scenario import Gravity, HubState, Loads, PointB, Scenario, Simulation
+from kanechain.scenario.orbit import Orbit
 
 MU_EARTH = 3.986004415e14
 
@@ -80,7 +80,6 @@ def random_scenario(seed: int, sizes, *, gravity: bool, duration: float = 1.0, d
                             i=rng.uniform(0.0, 1.0), raan=rng.uniform(0.0, 6.0),
                             argp=rng.uniform(0.0, 6.0), f=rng.uniform(0.0, 6.0))
     else:
-        from .scenario import PointB
         translation = PointB(rng.uniform(-10.0, 10.0, 3), rng.uniform(-1.0, 1.0, 3))
     state = HubState(sigma_BN=rng.uniform(-0.4, 0.4, 3), omega_BN_B=rng.uniform(-0.2, 0.2, 3),
                      translation=translation)

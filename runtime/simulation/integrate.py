@@ -1,5 +1,5 @@
 """Run a Scenario through the compiled loop (``integrator.c`` via
-``kanechain._integrate``) and collect the trajectory.
+``kanechain.simulation._integrate``) and collect the trajectory.
 
 Python only sets up: it packs the hinge inputs and reference profiles into
 flat arrays, converts the initial translation to point B, and then calls the
@@ -14,10 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .derivation.reference import mrp_to_dcm
-from .orbit import Orbit
-from .profiles import pack
-from .scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
+from ..derivation.reference import mrp_to_dcm
+from ..generated._kernels import Kernel, api_capsule
+from ..scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
+from ..scenario.orbit import Orbit
+from ..scenario.profiles import pack
+from ._integrate import DONE, ERRORS, MORE, Simulator
 from .trajectory import Trajectory
 
 RK4, DOPRI5 = 0, 1
@@ -69,9 +71,6 @@ def initial_state(scenario: Scenario, mass_props) -> np.ndarray:
 
 def build(scenario: Scenario, solver: str = "recursive"):
     """The compiled loop's Simulator for this scenario (not yet started)."""
-    from ._integrate import Simulator
-    from .generated._kernels import Kernel, api_capsule
-
     sim = scenario.simulation
     bodies = scenario.bodies()
     seg_start, seg_t0, seg_coef = pack(scenario.reference_segments())
@@ -102,8 +101,6 @@ def build(scenario: Scenario, solver: str = "recursive"):
 def run(scenario: Scenario, progress=None, solver: str = "recursive") -> Trajectory:
     """Integrate the scenario.  ``progress(t, steps, elapsed)`` is called
     between chunks of about 0.1 s of computing when given."""
-    from ._integrate import DONE, ERRORS, MORE
-
     sm = build(scenario, solver)
     x0 = initial_state(scenario, sm.mass_props)
     rc = sm.start(x0)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
-from .derivation.model import ModelError
+from ..atomic import atomic_path
+from ..derivation.model import ModelError
 
 FORMAT = 1
 

@@ -1,15 +1,15 @@
-"""Scenario file (TOML, ``shared/spec/scenario-format.md`` plus
-``docs/scenario-extensions.md``) to a ``Scenario``.
+"""Scenario file (TOML, the scenario format plus ``docs/scenario-extensions.md``)
+to a ``Scenario``.
 
 A thin layer: it checks types and keys (an unknown key is an error) and hands
 the values to the dataclasses, which check the physics.  Every error is one
 ``ModelError`` whose text names the file, the table and the key.
 
 Effector types other than ``spinning_bodies`` come from
-``kanechain.components``: a mapping ``EFFECTOR_TYPES`` from the type name to a
-function ``build(table: Table) -> Chain | (Chain, profiles)`` that reads its
-keys through the ``Table`` below (so it gets the same checks and messages),
-``profiles`` mapping DOF names to profiles.
+``scenario.readers.EFFECTOR_TYPES``: a mapping from the type name to a
+function ``read(table: Table) -> Chain | (Chain, profiles)`` that reads its
+keys through ``scenario.tables.Table`` (so it gets the same checks and
+messages), ``profiles`` mapping DOF names to profiles.
 """
 
 from __future__ import annotations
@@ -19,111 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..derivation.model import Body, Chain, Hub, Model, ModelError
+from ..errors import within
+from . import CenterOfMass, Gravity, HubState, Loads, PointB, Scenario, Simulation
 from .controller import MrpPD
-from .derivation.model import Body, Chain, Hub, Model, ModelError
-from .errors import within
 from .orbit import Orbit
-from .profiles import KINDS as PROFILE_KINDS
-from .scenario import CenterOfMass, Gravity, HubState, Loads, PointB, Scenario, Simulation
-
-_MISSING = object()
-
-
-class Table:
-    """One TOML table with its dotted name; every read is type-checked and
-    ``finish()`` rejects the keys nobody read."""
-
-    def __init__(self, data, where: str):
-        if not isinstance(data, dict):
-            raise ModelError(where, f"expected a table, got {_kind(data)}")
-        self.data, self.where, self.read = data, where, set()
-
-    def key(self, key: str) -> str:
-        return f"{self.where}.{key}" if self.where else key
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def _get(self, key, default):
-        self.read.add(key)
-        if key in self.data:
-            return self.data[key]
-        if default is _MISSING:
-            raise ModelError(self.key(key), "missing required key")
-        return default
-
-    def number(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ModelError(self.key(key), f"expected a number, got {_kind(v)}")
-        return float(v)
-
-    def vector(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
-            raise ModelError(self.key(key), f"expected an array of 3 numbers, got {_kind(v)}")
-        return np.array(v, float)
-
-    def matrix(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if not (isinstance(v, list) and len(v) == 3 and all(
-                isinstance(row, list) and len(row) == 3 and all(_is_number(x) for x in row)
-                for row in v)):
-            raise ModelError(self.key(key), f"expected a 3x3 array of numbers, got {_kind(v)}")
-        return np.array(v, float)
-
-    def string(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if not isinstance(v, str):
-            raise ModelError(self.key(key), f"expected a string, got {_kind(v)}")
-        return v
-
-    def boolean(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if not isinstance(v, bool):
-            raise ModelError(self.key(key), f"expected true or false, got {_kind(v)}")
-        return v
-
-    def table(self, key: str, where: str | None = None) -> "Table | None":
-        """Sub-table, or None when absent."""
-        v = self._get(key, None)
-        return None if v is None else Table(v, where or self.key(key))
-
-    def tables(self, key: str) -> list[dict]:
-        """Array of tables (``[[key]]``), possibly empty."""
-        v = self._get(key, [])
-        if not (isinstance(v, list) and all(isinstance(x, dict) for x in v)):
-            raise ModelError(self.key(key), f"expected an array of tables [[{key}]], got {_kind(v)}")
-        return v
-
-    def finish(self) -> None:
-        unknown = [k for k in self.data if k not in self.read]
-        if unknown:
-            known = ", ".join(sorted(self.read))
-            raise ModelError(self.key(unknown[0]), f"unknown key (known here: {known})")
-
-
-def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
-
-
-def _kind(v) -> str:
-    if isinstance(v, dict):
-        return "a table"
-    if isinstance(v, list):
-        return f"an array of {len(v)}" if len(v) != 1 else "an array of 1"
-    return f"{type(v).__name__} {v!r}"
-
+from .readers import EFFECTOR_TYPES
+from .tables import Table, hinge_inputs
 
 # -- file -> dataclasses -----------------------------------------------------
 
@@ -247,40 +149,13 @@ def _effector(data: dict, k: int):
                 profiles[body.where] = profile
         t.finish()
         return Chain(name, bodies), profiles
-    builders = _component_builders()
-    if kind not in builders:
-        known = ", ".join(["spinning_bodies", *sorted(builders)])
+    if kind not in EFFECTOR_TYPES:
+        known = ", ".join(["spinning_bodies", *sorted(EFFECTOR_TYPES)])
         raise ModelError(t.key("type"), f"unknown effector type {kind!r} (known: {known})")
-    built = builders[kind](t)
+    built = EFFECTOR_TYPES[kind](t)
     t.finish()
     chain, profiles = built if isinstance(built, tuple) else (built, {})
     return chain, profiles
-
-
-def _component_builders() -> dict:
-    try:
-        from . import components
-    except ImportError:
-        return {}
-    return dict(getattr(components, "EFFECTOR_TYPES", {}))
-
-
-BODY_NUMBERS = ("theta", "theta_dot", "k", "c", "u_motor", "theta_ref", "theta_dot_ref")
-
-
-def hinge_inputs(t: Table):
-    """The hinge keys of a body's (or a component DOF's) table, as Body keyword
-    arguments, and its optional ``[profile]`` (a Profile or None)."""
-    kw = {key: t.number(key, 0.0) for key in BODY_NUMBERS}
-    kw["locked"] = t.boolean("locked", False)
-    profile = None
-    p = t.table("profile")
-    if p is not None:
-        for key in ("theta_ref", "theta_dot_ref"):
-            if t.has(key):
-                raise ModelError(t.key(key), "give theta_ref/theta_dot_ref or a [profile], not both")
-        profile = profile_from_table(p)
-    return kw, profile
 
 
 def _body(t: Table):
@@ -291,22 +166,3 @@ def _body(t: Table):
     body = Body(where=t.where, **kw, **hinge)
     t.finish()
     return body, profile
-
-
-PROFILE_KEYS = {
-    "constant": ("theta_ref",),
-    "bang_bang": ("theta_final", "a", "theta_0", "t_start"),
-    "smoothed_bang_bang": ("theta_final", "a", "T_s", "theta_0", "t_start"),
-}
-PROFILE_OPTIONAL = {"theta_0": None, "t_start": 0.0, "theta_ref": 0.0}
-
-
-def profile_from_table(p: Table):
-    kind = p.string("type")
-    if kind not in PROFILE_KINDS:
-        raise ModelError(p.key("type"), f"unknown profile type {kind!r} "
-                                        f"(known: {', '.join(PROFILE_KINDS)})")
-    kw = {key: p.number(key, PROFILE_OPTIONAL.get(key, _MISSING)) for key in PROFILE_KEYS[kind]}
-    p.finish()
-    with within(p.where):
-        return PROFILE_KINDS[kind](**kw)

@@ -3,8 +3,13 @@
 The physical model is ``derivation.model`` (Hub, Body, Chain, Model); this
 module adds what a run needs on top: simulation settings, gravity, the hub's
 initial attitude and translation, constant external loads, per-hinge
-reference profiles and the hub attitude controller.  ``loader.load`` builds a
-Scenario from a TOML file; code may build one directly.
+reference profiles and the hub attitude controller.  ``scenario.loader.load``
+builds a Scenario from a TOML file; code may build one directly.
+
+The package is the scenario input: these dataclasses and their parts
+(``profiles``, ``orbit``, ``controller``), and the file layer that reads them
+(``loader``; ``tables``, the typed TOML table and the hinge and profile
+readers; ``readers``, the component effector types).
 """
 
 from __future__ import annotations
@@ -14,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..derivation.model import Model, ModelError, _scalar, _vec
+from ..errors import within
 from .controller import MrpPD
-from .derivation.model import Model, ModelError, _scalar, _vec
-from .errors import within
 from .orbit import Orbit
 from .profiles import KINDS as PROFILE_KINDS
 from .profiles import Constant, Profile, Segment

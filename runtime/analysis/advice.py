@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .derivation.model import _chain_partials
-from .derivation.reference import prv_dcm, tilde
-from .scenario import Scenario
+from ..derivation.model import _chain_partials
+from ..derivation.reference import prv_dcm, tilde
+from ..scenario import Scenario
 
 COARSE = 1.0     # |lambda| dt above this: drift visibly above round-off
 UNSTABLE = 2.5   # near RK4's stability limit on the real and imaginary axes

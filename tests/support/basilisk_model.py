@@ -281,7 +281,7 @@ def from_scenario(scenario) -> tuple[Model, HubState, Loads]:
     """The Basilisk inputs of a ``kanechain.scenario.Scenario``.  Refuses what
     Basilisk's effector cannot take from constant messages: time-varying
     reference profiles and the hub attitude controller."""
-    from kanechain.orbit import Orbit
+    from kanechain.scenario.orbit import Orbit
     from kanechain.scenario import CenterOfMass, PointB
 
     if scenario.profiles:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 DEGREE = 5  # highest power of local time in a segment
 
