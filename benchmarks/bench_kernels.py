@@ -180,7 +180,7 @@ def build_kernel(specials) -> Path:
     cc = os.environ.get("CC", "gcc")
     cmd = [cc, "-std=c11", *NATIVE, *defines, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o", str(out),
            "-lm"]
-    headers = [gen / "kanechain_kernel.h", CPP / "timing.h"]
+    headers = [gen / "kanechain_kernel.h", gen / "kanechain_kernel_body.h", CPP / "timing.h"]
     headers += sorted({gen / h for _, _, h in specials.values()})
     return _build(out, cmd, [*srcs, *headers])
 

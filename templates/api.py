@@ -48,6 +48,10 @@ class Function:
     def ptr_args(self) -> str:
         return ", ".join(a.ptr() for a in self.args)
 
+    def call_args(self) -> str:
+        """The parameters as the arguments of a call passing them on."""
+        return ", ".join(a.name for a in self.args)
+
     def abstract_args(self) -> str:
         return ", ".join(a.abstract() for a in self.args)
 

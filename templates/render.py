@@ -23,6 +23,7 @@ CAPSULE_NAME = "kanechain.kc_api"
 HEADER = "kanechain_kernel.h"
 SPECIAL_HEADER = "kanechain_special.h"
 SYMPY_HEADER = "kanechain_sympy.h"
+BODY = "kanechain_kernel_body.h"
 
 
 def environment() -> jinja2.Environment:
@@ -54,7 +55,7 @@ def generic_kernel_data() -> dict:
 
 
 def special_kernel_data(sp: specializations.Special) -> dict:
-    """Context of a kernel specialized for one model: same structure, constants in place of kc_model."""
+    """Context of a kernel specialized for one model: the same body, constants in place of kc_model."""
     data = generic_kernel_data()
     data.update(prefix=f"kc_{sp.name}_", header=SPECIAL_HEADER, spec=specializations.model_constants(sp))
     return data
@@ -64,17 +65,17 @@ def outputs() -> dict[str, str]:
     """File name in generated/ -> text."""
     env = environment()
     data = generic_kernel_data()
-    kernel_c = env.get_template("kanechain_kernel.c.jinja")
     files = {
         HEADER: env.get_template("kanechain_kernel.h.jinja").render(data),
-        "kanechain_kernel.c": kernel_c.render(data, template_name="kanechain_kernel.c.jinja"),
+        BODY: env.get_template("kanechain_kernel_body.h.jinja").render(data),
+        "kanechain_kernel.c": env.get_template("kanechain_kernel.c.jinja").render(data),
         "_kernels.pyx": env.get_template("_kernels.pyx.jinja").render(data),
     }
     specials = specializations.specials()
     files[SPECIAL_HEADER] = env.get_template("kanechain_special.h.jinja").render(data, specials=specials)
+    special_c = env.get_template("kc_special.c.jinja")
     for sp in specials:
-        files[f"kc_{sp.name}.c"] = kernel_c.render(
-            special_kernel_data(sp), template_name="kanechain_kernel.c.jinja (with special_model.c.jinja)")
+        files[f"kc_{sp.name}.c"] = special_c.render(special_kernel_data(sp))
     sympy = sympy_kernels.sympy_kernels()
     if sympy:
         by_name = {f.name: f for f in api.FUNCTIONS}

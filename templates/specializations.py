@@ -1,12 +1,14 @@
 """Models baked into specialized kernels at generation time.
 
-A specialized kernel is the general kernel's template rendered with one
-model's numbers as C constants and its sizes as compile-time loop bounds, so
-the compiler can fold the zeros and ones of coordinate axes and aligned
-frames.  The model is the benchmark's: the paper's hub (Table 3) carrying one
-chain of N flexible-panel subpanels (Table 7), hinge axes alternating bending
-(x) and torsion (y), the first hinge on the hub's face at [0, 1.5, 2.85] m
-(tests/support/kernel_chain.py builds the same model; a test checks they agree).
+A specialized kernel is a small C file (templates/kc_special.c.jinja) that
+defines one model's numbers as C constants and its sizes as compile-time loop
+bounds, then includes the general kernel's body
+(generated/kanechain_kernel_body.h), so the compiler can fold the zeros and
+ones of coordinate axes and aligned frames.  The model is the benchmark's:
+the paper's hub (Table 3) carrying one chain of N flexible-panel subpanels
+(Table 7), hinge axes alternating bending (x) and torsion (y), the first
+hinge on the hub's face at [0, 1.5, 2.85] m (tests/support/kernel_chain.py
+builds the same model; a test checks they agree).
 """
 
 from __future__ import annotations
@@ -14,12 +16,9 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-# Only where the benchmark shows they pay (make bench, benchmarks/results.md;
-# general vs specialized kernel, C loop): recursive 210 -> 131 ns at N = 1,
-# 301 -> 221 at N = 2, 490 -> 414 at N = 4, but 847 vs 870 at N = 8 and
-# 1600 vs 1728 at N = 16; dense 231 -> 145 at N = 1, 374 -> 352 at N = 2,
-# 663 vs 717 at N = 4, 1310 vs 1340 at N = 8.  Beyond a few bodies the loop
-# work dominates and folding constants no longer helps.
+# Only where the benchmark shows they pay: `make bench` times each of these against the general
+# kernel on the same chain (benchmarks/results.md, the kanechain-c-special-* columns).  Beyond a
+# few bodies the loop work dominates and folding the model's constants no longer helps.
 SPECIALIZED = {"recursive": (1, 2, 4), "dense": (1, 2)}
 SPECIAL_SIZES = tuple(sorted({n for sizes in SPECIALIZED.values() for n in sizes}))
 
