@@ -179,7 +179,7 @@ def system_kinematics(model: Model, omega_BN_B, theta, theta_dot) -> list[BodyKi
 def _refuse_locked(model: Model) -> None:
     for chain in model.chains:
         for body in chain.bodies:
-            if body.locked:
+            if body.hinge.locked:
                 raise ValueError(f"{body.where}: highprec does not model locked hinges")
 
 

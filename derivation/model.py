@@ -13,7 +13,7 @@ spins by ``theta_i`` about ``s_hat_S`` (components in ``S_i``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -135,22 +135,13 @@ class Hub:
         check_inertia(self.I_Bc_B, f"{where}.I_Bc_B", definite=True)
 
 
-@dataclass(frozen=True)
-class Body:
-    """One rigid body of a chain and the hinge that carries it.
+@dataclass(frozen=True, kw_only=True)
+class Hinge:
+    """The hinge that carries a body: its initial state and torque inputs,
+    ``u = u_motor - k (theta - theta_ref) - c (theta_dot - theta_dot_ref)``
+    (spec, "Hinge torque"); a locked hinge stays at ``theta``.  Component
+    parts that carry a hinge (``components.Wheel`` etc.) extend it."""
 
-    Geometry and mass properties define the dynamics; the hinge fields
-    (initial state, spring-damper, motor torque, reference) are the inputs the
-    runtime evaluates into the hinge torque
-    ``u = u_motor - k (theta - theta_ref) - c (theta_dot - theta_dot_ref)``.
-    """
-
-    mass: float
-    I_Sc_S: np.ndarray
-    r_ScS_S: np.ndarray
-    r_SP_P: np.ndarray
-    s_hat_S: np.ndarray
-    dcm_S0P: np.ndarray = field(default_factory=lambda: np.eye(3))
     theta: float = 0.0
     theta_dot: float = 0.0
     k: float = 0.0
@@ -159,26 +150,61 @@ class Body:
     theta_ref: float = 0.0
     theta_dot_ref: float = 0.0
     locked: bool = False
+
+    def checked(self, where: str) -> "Hinge":
+        """These inputs as a plain Hinge of floats, or the ModelError naming
+        ``where.<field>``."""
+        kw = {}
+        for name in HINGE_NUMBERS:
+            kw[name] = _scalar(getattr(self, name), f"{where}.{name}")
+        if not isinstance(self.locked, bool):
+            raise ModelError(f"{where}.locked", f"expected true or false, got {self.locked!r}")
+        for name in ("k", "c"):
+            if kw[name] < 0.0:
+                raise ModelError(f"{where}.{name}", f"must be >= 0, got {kw[name]}")
+        return Hinge(**kw, locked=self.locked)
+
+
+HINGE_FIELDS = tuple(f.name for f in fields(Hinge))
+HINGE_NUMBERS = tuple(name for name in HINGE_FIELDS if name != "locked")
+
+
+@dataclass(frozen=True)
+class Body:
+    """One rigid body of a chain and the hinge that carries it.
+
+    Geometry and mass properties define the dynamics; ``hinge`` holds the
+    inputs the runtime evaluates into the hinge torque.
+    """
+
+    mass: float
+    I_Sc_S: np.ndarray
+    r_ScS_S: np.ndarray
+    r_SP_P: np.ndarray
+    s_hat_S: np.ndarray
+    dcm_S0P: np.ndarray = field(default_factory=lambda: np.eye(3))
+    hinge: Hinge = Hinge()
     where: str = "body"
 
     def __post_init__(self):
         w = self.where
-        for name in ("mass", "theta", "theta_dot", "k", "c", "u_motor", "theta_ref", "theta_dot_ref"):
-            object.__setattr__(self, name, _scalar(getattr(self, name), f"{w}.{name}"))
+        object.__setattr__(self, "mass", _scalar(self.mass, f"{w}.mass"))
         for name in ("r_ScS_S", "r_SP_P", "s_hat_S"):
             object.__setattr__(self, name, _vec(getattr(self, name), f"{w}.{name}"))
         for name in ("I_Sc_S", "dcm_S0P"):
             object.__setattr__(self, name, _mat(getattr(self, name), f"{w}.{name}"))
-        if not isinstance(self.locked, bool):
-            raise ModelError(f"{w}.locked", f"expected true or false, got {self.locked!r}")
+        if not isinstance(self.hinge, Hinge):
+            raise ModelError(f"{w}.hinge", f"expected a Hinge, got {self.hinge!r}")
+        object.__setattr__(self, "hinge", self.hinge.checked(w))
         if self.mass < 0.0:
             raise ModelError(f"{w}.mass", f"must be >= 0, got {self.mass}")
-        for name in ("k", "c"):
-            if getattr(self, name) < 0.0:
-                raise ModelError(f"{w}.{name}", f"must be >= 0, got {getattr(self, name)}")
         check_inertia(self.I_Sc_S, f"{w}.I_Sc_S", definite=False)
         check_unit_axis(self.s_hat_S, f"{w}.s_hat_S")
         check_dcm(self.dcm_S0P, f"{w}.dcm_S0P")
+
+    def with_hinge(self, **changes) -> "Body":
+        """The same body with some hinge inputs changed."""
+        return replace(self, hinge=replace(self.hinge, **changes))
 
 
 @dataclass(frozen=True)
@@ -273,7 +299,7 @@ def check_chain_regular(chain: Chain) -> None:
     makes M_theta singular.  The check evaluates M_theta at the zero angles and
     at one generic configuration, because a degeneracy that holds at every
     configuration shows at both."""
-    free = [i for i, b in enumerate(chain.bodies) if not b.locked]
+    free = [i for i, b in enumerate(chain.bodies) if not b.hinge.locked]
     if not free:
         return
     # The threshold is relative to what the chain carries (inertias, masses

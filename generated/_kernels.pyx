@@ -123,7 +123,7 @@ cdef class Kernel:
         r_SP_P = _stack(n, [b.r_SP_P for b in bodies], 3)
         s_hat_S = _stack(n, [b.s_hat_S for b in bodies], 3)
         dcm_S0P = _stack(n, [b.dcm_S0P for b in bodies], 9)
-        locked = np.ascontiguousarray(np.array([bool(b.locked) for b in bodies] + [False], dtype=np.uint8))
+        locked = np.ascontiguousarray(np.array([bool(b.hinge.locked) for b in bodies] + [False], dtype=np.uint8))
         self._keep = (offset, mass, I_Sc_S, r_ScS_S, r_SP_P, s_hat_S, dcm_S0P, locked)
 
         cdef int[::1] v_off = offset

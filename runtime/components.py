@@ -17,15 +17,14 @@ each type are the builder's keyword arguments (``docs/components.md``), and
 every table that holds one DOF's hinge inputs may carry that DOF's
 ``[...profile]`` table.  This module reads no files.
 
-Per-DOF hinge inputs are the general effector's (spec, "Hinge torque"):
-``theta, theta_dot, k, c, u_motor, theta_ref, theta_dot_ref, locked``, the
-hinge torque being ``u = u_motor - k (theta - theta_ref) - c (theta_dot -
-theta_dot_ref)``.
+Per-DOF hinge inputs are the general effector's ``derivation.model.Hinge``
+(spec, "Hinge torque"); the parts below that sit on a hinge extend it with
+their own parameters, and a body built from a part takes it as its hinge.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -33,6 +32,7 @@ import numpy as np
 from .derivation.model import (
     Body,
     Chain,
+    Hinge,
     ModelError,
     _mat,
     _scalar,
@@ -51,26 +51,6 @@ X_HAT, Y_HAT, Z_HAT = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
 # ---------------------------------------------------------------------------
 # Parameters of one DOF and of the parts that components are made of
 # ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, kw_only=True)
-class Hinge:
-    """Initial state and torque inputs of one DOF (the general effector's)."""
-
-    theta: float = 0.0
-    theta_dot: float = 0.0
-    k: float = 0.0
-    c: float = 0.0
-    u_motor: float = 0.0
-    theta_ref: float = 0.0
-    theta_dot_ref: float = 0.0
-    locked: bool = False
-
-    def hinge_fields(self) -> dict:
-        return {key: getattr(self, key) for key in HINGE_KEYS}
-
-
-HINGE_KEYS = tuple(f.name for f in fields(Hinge))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -200,21 +180,20 @@ def _wheel_body(wheel: Wheel, r_SP_P, dcm_S0P, where: str) -> Body:
     check_inertia(I_W, f"{where}.product_of_inertia", definite=False)
     return Body(mass=_number(wheel.mass, f"{where}.mass", 0.0), I_Sc_S=I_W,
                 r_ScS_S=(0.0, _scalar(wheel.com_offset, f"{where}.com_offset"), 0.0),
-                r_SP_P=r_SP_P, s_hat_S=X_HAT, dcm_S0P=dcm_S0P, where=where,
-                **wheel.hinge_fields())
+                r_SP_P=r_SP_P, s_hat_S=X_HAT, dcm_S0P=dcm_S0P, hinge=wheel, where=where)
 
 
 def _panel_body(panel: Panel, r_SP_P, dcm_S0P, where: str) -> Body:
     return Body(mass=_number(panel.mass, f"{where}.mass", 0.0),
                 I_Sc_S=_inertia(panel.I_Sc_S, f"{where}.I_Sc_S"),
                 r_ScS_S=(-_scalar(panel.d, f"{where}.d"), 0.0, 0.0), r_SP_P=r_SP_P,
-                s_hat_S=Y_HAT, dcm_S0P=dcm_S0P, where=where, **panel.hinge_fields())
+                s_hat_S=Y_HAT, dcm_S0P=dcm_S0P, hinge=panel, where=where)
 
 
 def _massless_body(s_hat_S, r_SP_P, dcm_S0P, hinge: Hinge, where: str) -> Body:
     """The intermediate axis of a multi-DOF joint: it only carries a frame."""
     return Body(mass=0.0, I_Sc_S=ZERO33, r_ScS_S=ZERO3, r_SP_P=r_SP_P, s_hat_S=s_hat_S,
-                dcm_S0P=dcm_S0P, where=where, **hinge.hinge_fields())
+                dcm_S0P=dcm_S0P, hinge=hinge, where=where)
 
 
 # ---------------------------------------------------------------------------
@@ -277,7 +256,7 @@ def vscmg(name: str, *, gimbal: Gimbal, wheel: Wheel, r_GB_B, gimbal_axis_B, spi
                        I_Sc_S=_inertia(gimbal.I_Sc_S, f"{gw}.I_Sc_S"),
                        r_ScS_S=_vec(gimbal.r_ScS_S, f"{gw}.r_ScS_S"),
                        r_SP_P=_vec(r_GB_B, f"{name}.r_GB_B"), s_hat_S=Z_HAT,
-                       dcm_S0P=dcm_GB, where=gw, **gimbal.hinge_fields())
+                       dcm_S0P=dcm_GB, hinge=gimbal, where=gw)
     wheel_body = _wheel_body(wheel, _vec(r_WG_G, f"{name}.r_WG_G"), EYE3, f"{name}.wheel")
     return Chain(name, (gimbal_body, wheel_body))
 
@@ -309,8 +288,7 @@ def robotic_arm(name: str, *, links: Sequence[Link]) -> Chain:
                 bodies.append(_massless_body(s_hat, r_SP_P, dcm_S0P, axis, aw))
             else:
                 bodies.append(Body(mass=mass, I_Sc_S=I, r_ScS_S=r_ScS_S, r_SP_P=r_SP_P,
-                                   s_hat_S=s_hat, dcm_S0P=dcm_S0P, where=aw,
-                                   **axis.hinge_fields()))
+                                   s_hat_S=s_hat, dcm_S0P=dcm_S0P, hinge=axis, where=aw))
     return Chain(name, tuple(bodies))
 
 
@@ -371,6 +349,5 @@ def flexible_panel(name: str, *, length: float, width: float, thickness: float,
         twist = Hinge(theta=th_t[i], theta_dot=thd_t[i], k=k_t, c=c_t)
         bodies.append(_massless_body(X_HAT, root, dcm, bend, f"{sw}.bending"))
         bodies.append(Body(mass=m_sub, I_Sc_S=I_sub, r_ScS_S=(0.0, l_sub / 2.0, 0.0),
-                           r_SP_P=ZERO3, s_hat_S=Y_HAT, where=f"{sw}.torsion",
-                           **twist.hinge_fields()))
+                           r_SP_P=ZERO3, s_hat_S=Y_HAT, hinge=twist, where=f"{sw}.torsion"))
     return Chain(name, tuple(bodies))

@@ -12,10 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from kanechain.components import Hinge
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 from kanechain.scenario import readers
 from kanechain.scenario.tables import dof_name, read_hinge, subtable
-from kanechain.derivation.model import Body, Chain, Hub, Model
 
 
 # -- the component: a function that returns the general effector's bodies --
@@ -24,9 +23,9 @@ def antenna(name, *, mass, I_Sc_S, boom, r_GB_B, azimuth=Hinge(), elevation=Hing
     ``boom`` m out along the gimbal's y axis; gimbal pivot at ``r_GB_B``."""
     return Chain(name, (
         Body(0.0, np.zeros((3, 3)), [0, 0, 0], r_GB_B, [0, 0, 1],   # massless azimuth stage
-             where=f"{name}.azimuth", **azimuth.hinge_fields()),
+             hinge=azimuth, where=f"{name}.azimuth"),
         Body(mass, I_Sc_S, [0, boom, 0], [0, 0, 0], [1, 0, 0],      # the dish, in elevation
-             where=f"{name}.elevation", **elevation.hinge_fields()),
+             hinge=elevation, where=f"{name}.elevation"),
     ))
 
 

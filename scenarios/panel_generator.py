@@ -104,8 +104,8 @@ def fastest_mode(n: int) -> float:
     chain = flexible_panel("panel", n_subpanels=n, **PANEL)
     kin = chain_kinematics(chain, np.zeros(chain.n), np.zeros(chain.n), np.zeros(3))
     M_inv = np.linalg.inv(effector_mass_matrix(kin))
-    K = np.diag([b.k for b in chain.bodies])
-    C = np.diag([b.c for b in chain.bodies])
+    K = np.diag([b.hinge.k for b in chain.bodies])
+    C = np.diag([b.hinge.c for b in chain.bodies])
     A = np.block([[np.zeros((chain.n, chain.n)), np.eye(chain.n)], [-M_inv @ K, -M_inv @ C]])
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
@@ -129,7 +129,7 @@ def expanded_bodies(n: int) -> str:
         out.append(f"\n[[effector.body]]                 # subpanel {i // 2 + 1}, {kind}\n"
                    f"mass = {b.mass!r}\nI_Sc_S = {_mat(b.I_Sc_S)}\nr_ScS_S = {_vec(b.r_ScS_S)}\n"
                    f"r_SP_P = {_vec(b.r_SP_P)}\ns_hat_S = {_vec(b.s_hat_S)}\n"
-                   f"k = {b.k!r}\nc = {b.c!r}\n")
+                   f"k = {b.hinge.k!r}\nc = {b.hinge.c!r}\n")
     return "".join(out)
 
 

@@ -72,9 +72,8 @@ def conservative_variant(scenario, omega0, theta_dot0: float, dt: float):
     and every hinge start moving."""
     from kanechain.derivation.model import Chain, Model
 
-    chains = [Chain(ch.name, [dataclasses.replace(b, c=0.0, u_motor=0.0, theta_ref=0.0,
-                                                  theta_dot_ref=0.0,
-                                                  theta_dot=theta_dot0 * (-1) ** i)
+    chains = [Chain(ch.name, [b.with_hinge(c=0.0, u_motor=0.0, theta_ref=0.0, theta_dot_ref=0.0,
+                                           theta_dot=theta_dot0 * (-1) ** i)
                               for i, b in enumerate(ch.bodies)])
               for ch in scenario.model.chains]
     model = Model(scenario.model.hub, chains)

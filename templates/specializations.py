@@ -97,6 +97,6 @@ def model_constants(sp: Special) -> dict:
         r_SP_P=flat("r_SP_P"),
         s_hat_S=flat("s_hat_S"),
         dcm_S0P=flat("dcm_S0P"),
-        any_locked=any(b.locked for b in bodies),
-        locked=", ".join("1" if b.locked else "0" for b in bodies),
+        any_locked=any(b.hinge.locked for b in bodies),
+        locked=", ".join("1" if b.hinge.locked else "0" for b in bodies),
     )

@@ -25,7 +25,6 @@ from __future__ import annotations
 import ctypes
 import platform
 import subprocess
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -123,7 +122,7 @@ def models():
     benchmark's kind of long chain, so both solvers run their loops and unrolled paths."""
     rng = np.random.default_rng(9)
     general = random_model(rng, chain_lengths=(3, 2))
-    chains = [Chain(c.name, [replace(b, locked=(c.name, i) == ("chain0", 1)) for i, b in enumerate(c.bodies)])
+    chains = [Chain(c.name, [b.with_hinge(locked=(c.name, i) == ("chain0", 1)) for i, b in enumerate(c.bodies)])
               for c in general.chains]
     general = Model(general.hub, chains)
     return {"general": general, "chain64": chain_model(64)}

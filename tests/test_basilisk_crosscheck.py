@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kanechain.derivation.model import Body, Chain, Hub, Model
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 from kanechain.derivation.reference import accelerations, energy_momentum, mrp_rate, mrp_to_dcm
 
 from .support.basilisk_model import HubState, Loads, run_basilisk
@@ -43,13 +43,15 @@ def random_body(rng, where: str, massless: bool = False, inputs: bool = False) -
         r_SP_P=rng.uniform(-1.5, 1.5, 3),
         s_hat_S=random_unit(rng),
         dcm_S0P=random_rotation(rng),
-        theta=rng.uniform(-0.6, 0.6),
-        theta_dot=rng.uniform(-0.3, 0.3),
-        k=rng.uniform(0.0, 40.0),
-        c=rng.uniform(0.0, 5.0) if inputs else 0.0,
-        u_motor=rng.uniform(-2.0, 2.0) if inputs else 0.0,
-        theta_ref=rng.uniform(-0.3, 0.3) if inputs else 0.0,
-        theta_dot_ref=rng.uniform(-0.1, 0.1) if inputs else 0.0,
+        hinge=Hinge(
+            theta=rng.uniform(-0.6, 0.6),
+            theta_dot=rng.uniform(-0.3, 0.3),
+            k=rng.uniform(0.0, 40.0),
+            c=rng.uniform(0.0, 5.0) if inputs else 0.0,
+            u_motor=rng.uniform(-2.0, 2.0) if inputs else 0.0,
+            theta_ref=rng.uniform(-0.3, 0.3) if inputs else 0.0,
+            theta_dot_ref=rng.uniform(-0.1, 0.1) if inputs else 0.0,
+        ),
         where=where,
     )
 
@@ -84,9 +86,9 @@ def random_hub_state(seed: int, orbit: bool) -> HubState:
 
 def hinge_torques(model: Model, theta, theta_dot) -> np.ndarray:
     """u = u_motor - k (theta - theta_ref) - c (theta_dot - theta_dot_ref)."""
-    b = [body for ch in model.chains for body in ch.bodies]
+    h = [body.hinge for ch in model.chains for body in ch.bodies]
     return np.array([x.u_motor - x.k * (th - x.theta_ref) - x.c * (thd - x.theta_dot_ref)
-                     for x, th, thd in zip(b, theta, theta_dot)])
+                     for x, th, thd in zip(h, theta, theta_dot)])
 
 
 def state_derivative(model: Model, loads: Loads, x: np.ndarray) -> np.ndarray:
@@ -109,8 +111,8 @@ def python_rk4(model: Model, hub: HubState, loads: Loads, dt: float, steps: int)
     """Classic RK4 on the whole state, MRP shadow switch after each full step.
     Returns the states at every step, (steps + 1, 12 + 2 n)."""
     x = np.concatenate([hub.r_BN_N, hub.v_BN_N, hub.sigma_BN, hub.omega_BN_B,
-                        [b.theta for ch in model.chains for b in ch.bodies],
-                        [b.theta_dot for ch in model.chains for b in ch.bodies]]).astype(float)
+                        [b.hinge.theta for ch in model.chains for b in ch.bodies],
+                        [b.hinge.theta_dot for ch in model.chains for b in ch.bodies]]).astype(float)
     out = [x.copy()]
     f = lambda y: state_derivative(model, loads, y)
     for _ in range(steps):
@@ -201,7 +203,6 @@ MU_EARTH = 3.986004415e14
 
 def _runtime_scenario(seed, sizes, *, duration, inputs=True, massless_first=False, gravity=False,
                       translation=None, loads=False, lock=(), dt=0.01, output_every=10):
-    from dataclasses import replace
 
     from kanechain.scenario import Gravity, HubState as KcHubState, Loads as KcLoads, Scenario, Simulation
 
@@ -209,7 +210,7 @@ def _runtime_scenario(seed, sizes, *, duration, inputs=True, massless_first=Fals
     if lock:
         chains = []
         for c, chain in enumerate(model.chains):
-            bodies = [replace(b, locked=True, theta_dot=0.0) if (c, i) in lock else b
+            bodies = [b.with_hinge(locked=True, theta_dot=0.0) if (c, i) in lock else b
                       for i, b in enumerate(chain.bodies)]
             chains.append(Chain(chain.name, tuple(bodies)))
         model = Model(model.hub, tuple(chains))
@@ -293,7 +294,7 @@ def test_basilisk_matches_kanechain_runtime(case):
     assert np.abs(X[-1, 12:] - X[0, 12:]).max() > 1e-2  # the hinges moved
     if case in ("n1-60s", "n4-orbit"):
         assert np.linalg.norm(np.diff(X[:, 6:9], axis=0), axis=1).max() > 1.5, "expected an MRP switch"
-    locked = np.array([b.locked for ch in model.chains for b in ch.bodies])
+    locked = np.array([b.hinge.locked for ch in model.chains for b in ch.bodies])
     if locked.any():
         n = model.n_total
         assert np.all(traj.theta_dot[:, locked] == 0.0) and np.all(Y[:, 12 + n:][:, locked] == 0.0)

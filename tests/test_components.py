@@ -16,7 +16,7 @@ import pytest
 
 from kanechain import components as comp
 from kanechain.scenario import loader
-from kanechain.derivation.model import Body, Chain, Hub, Model, ModelError
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model, ModelError
 from kanechain.derivation.reference import accelerations, chain_kinematics, energy_momentum, tilde
 
 BODY_PHYSICS = [f.name for f in dataclasses.fields(Body) if f.name != "where"]
@@ -74,12 +74,12 @@ ARM_LINK_I = [[38.625, 0.0, 0.0], [0.0, 0.375, 0.0], [0.0, 0.0, 38.625]]
 
 def paper_arm_by_hand() -> Chain:
     zero = np.zeros((3, 3))
-    common = dict(k=500.0, c=100.0)
+    common = Hinge(k=500.0, c=100.0)
     return Chain("arm", (
-        Body(0.0, zero, [0, 0, 0], [0, 1.5, 2.7], [1, 0, 0], **common),
-        Body(50.0, ARM_LINK_I, [0, 1.5, 0], [0, 0, 0], [0, 0, 1], **common),
-        Body(0.0, zero, [0, 0, 0], [0, 3.0, 0], [1, 0, 0], **common),
-        Body(50.0, ARM_LINK_I, [0, 1.5, 0], [0, 0, 0], [0, 0, 1], **common),
+        Body(0.0, zero, [0, 0, 0], [0, 1.5, 2.7], [1, 0, 0], hinge=common),
+        Body(50.0, ARM_LINK_I, [0, 1.5, 0], [0, 0, 0], [0, 0, 1], hinge=common),
+        Body(0.0, zero, [0, 0, 0], [0, 3.0, 0], [1, 0, 0], hinge=common),
+        Body(50.0, ARM_LINK_I, [0, 1.5, 0], [0, 0, 0], [0, 0, 1], hinge=common),
     ))
 
 
@@ -99,8 +99,8 @@ def paper_panel_by_hand(n: int = 5) -> Chain:
     bodies = []
     for i in range(5):
         root = [0, 1.5, 2.85] if i == 0 else [0, 3.6, 0]
-        bodies.append(Body(0.0, np.zeros((3, 3)), [0, 0, 0], root, [1, 0, 0], k=400.0, c=80.0))
-        bodies.append(Body(20.0, I_sub, [0, 1.8, 0], [0, 0, 0], [0, 1, 0], k=20.0, c=10.0))
+        bodies.append(Body(0.0, np.zeros((3, 3)), [0, 0, 0], root, [1, 0, 0], hinge=Hinge(k=400.0, c=80.0)))
+        bodies.append(Body(20.0, I_sub, [0, 1.8, 0], [0, 0, 0], [0, 1, 0], hinge=Hinge(k=20.0, c=10.0)))
     return Chain("panel", bodies)
 
 
@@ -174,8 +174,8 @@ def test_flexible_panel_dof_order_and_initial_angles():
     chain = comp.flexible_panel("p", **{**PAPER_PANEL, "theta_bending": [0.1, 0.2, 0.3, 0.4, 0.5],
                                         "theta_dot_torsion": -0.01})
     assert [b.s_hat_S.tolist() for b in chain.bodies[:2]] == [[1, 0, 0], [0, 1, 0]]
-    assert [b.theta for b in chain.bodies[0::2]] == [0.1, 0.2, 0.3, 0.4, 0.5]
-    assert [b.theta_dot for b in chain.bodies[1::2]] == [-0.01] * 5
+    assert [b.hinge.theta for b in chain.bodies[0::2]] == [0.1, 0.2, 0.3, 0.4, 0.5]
+    assert [b.hinge.theta_dot for b in chain.bodies[1::2]] == [-0.01] * 5
     assert all(b.mass == 0.0 for b in chain.bodies[0::2])
 
 
@@ -192,7 +192,7 @@ def test_reaction_wheel_is_one_body_in_its_wheel_frame():
                                 transverse_axis_B=[1, 0, 0])
     hand = Chain("rw", (Body(5.0, [[0.2, 0, 2e-5], [0, 0.11, 0], [2e-5, 0, 0.11]], [0, 1e-4, 0],
                              [0.5, -0.2, 0.1], [1, 0, 0], dcm_S0P=[[0, 0, 1], [1, 0, 0], [0, 1, 0]],
-                             theta_dot=300.0, u_motor=0.01, c=1e-5),))
+                             hinge=Hinge(theta_dot=300.0, u_motor=0.01, c=1e-5)),))
     assert_same_chain(built, hand)
 
 
@@ -220,8 +220,8 @@ def test_hinged_panel_by_hand():
     I, dcm, r = random_inertia(rng), random_rotation(rng), rng.normal(size=3)
     panel = comp.Panel(mass=30.0, I_Sc_S=I, d=1.2, k=50.0, c=2.0, theta=0.1, theta_ref=0.05)
     built = comp.hinged_panel("sa", panel=panel, r_HB_B=r, dcm_HB=dcm)
-    hand = Chain("sa", (Body(30.0, I, [-1.2, 0, 0], r, [0, 1, 0], dcm_S0P=dcm, k=50.0, c=2.0,
-                             theta=0.1, theta_ref=0.05),))
+    hand = Chain("sa", (Body(30.0, I, [-1.2, 0, 0], r, [0, 1, 0], dcm_S0P=dcm,
+                             hinge=Hinge(k=50.0, c=2.0, theta=0.1, theta_ref=0.05)),))
     assert_same_chain(built, hand)
 
 
@@ -232,8 +232,8 @@ def test_dual_hinged_panel_by_hand():
     p2 = comp.Panel(mass=20.0, I_Sc_S=I2, d=0.8, k=40.0, c=1.0, theta_dot=0.01)
     built = comp.dual_hinged_panel("sa", panels=[p1, p2], l1=2.0, r_H1B_B=r, dcm_H1B=dcm)
     hand = Chain("sa", (
-        Body(30.0, I1, [-1.0, 0, 0], r, [0, 1, 0], dcm_S0P=dcm, k=50.0, c=2.0),
-        Body(20.0, I2, [-0.8, 0, 0], [-2.0, 0, 0], [0, 1, 0], k=40.0, c=1.0, theta_dot=0.01),
+        Body(30.0, I1, [-1.0, 0, 0], r, [0, 1, 0], dcm_S0P=dcm, hinge=Hinge(k=50.0, c=2.0)),
+        Body(20.0, I2, [-0.8, 0, 0], [-2.0, 0, 0], [0, 1, 0], hinge=Hinge(k=40.0, c=1.0, theta_dot=0.01)),
     ))
     assert_same_chain(built, hand)
 
@@ -250,9 +250,9 @@ def test_vscmg_is_gimbal_then_wheel():
         r_WG_G=[0, 0, 0.1])
     hand = Chain("cmg", (
         Body(2.0, I_G, [0, 0, 0.05], [0.3, 0.4, -0.5], [0, 0, 1], dcm_S0P=np.eye(3),
-             theta=0.2, theta_dot=0.1, u_motor=0.3),
+             hinge=Hinge(theta=0.2, theta_dot=0.1, u_motor=0.3)),
         Body(4.0, np.diag([0.08, 0.05, 0.05]), [0, 1e-5, 0], [0, 0, 0.1], [1, 0, 0],
-             theta_dot=600.0, u_motor=-0.01),
+             hinge=Hinge(theta_dot=600.0, u_motor=-0.01)),
     ))
     assert_same_chain(built, hand)
 
@@ -284,7 +284,7 @@ def test_robotic_arm_joints_of_one_to_three_axes():
             first, last = j == 0, j == nax - 1
             hand.append(Body(7.0 if last else 0.0, I if last else np.zeros((3, 3)),
                              r_c if last else np.zeros(3), r_j if first else np.zeros(3), a,
-                             dcm_S0P=dcm if first else np.eye(3), k=k, theta=0.1 * j))
+                             dcm_S0P=dcm if first else np.eye(3), hinge=Hinge(k=k, theta=0.1 * j)))
     assert_same_chain(comp.robotic_arm("arm", links=links), Chain("arm", hand))
 
 

@@ -473,8 +473,9 @@ T_s = 10.0
     s = loader.from_dict(tomllib.loads(text))
     py = ex.slew_scenario()
     for a, b in zip(s.bodies(), py.bodies()):
-        for key in ("mass", "I_Sc_S", "r_ScS_S", "r_SP_P", "s_hat_S", "dcm_S0P", "k", "c"):
+        for key in ("mass", "I_Sc_S", "r_ScS_S", "r_SP_P", "s_hat_S", "dcm_S0P"):
             assert np.array_equal(getattr(a, key), getattr(b, key)), key
+        assert a.hinge == b.hinge
     assert list(s.profiles) == ["dish.body[2]"]
     with pytest.raises(loader.ModelError, match=r"^dish\.elevation\.spring: unknown key"):
         loader.from_dict(tomllib.loads(text.replace("[effector.elevation]\n", "[effector.elevation]\nspring = 1.0\n")))

@@ -74,7 +74,7 @@ def test_rk4_state_error_falls_as_dt_to_the_fourth():
 
 
 def with_inputs(sc: Scenario, **changes) -> Scenario:
-    chains = [Chain(ch.name, [replace(b, **changes) for b in ch.bodies]) for ch in sc.model.chains]
+    chains = [Chain(ch.name, [b.with_hinge(**changes) for b in ch.bodies]) for ch in sc.model.chains]
     return replace(sc, model=Model(sc.model.hub, chains))
 
 
@@ -84,7 +84,7 @@ def test_motor_torques_keep_momenta_but_not_energy(gravity):
     energy stay constant, the rotational energy does not."""
     sc0 = random_scenario(107, (3, 2), gravity=gravity, duration=1.0, dt=1e-4, output_dt=1e-2)
     rng = np.random.default_rng(7)
-    chains = [Chain(ch.name, [replace(b, u_motor=rng.uniform(-2.0, 2.0)) for b in ch.bodies])
+    chains = [Chain(ch.name, [b.with_hinge(u_motor=rng.uniform(-2.0, 2.0)) for b in ch.bodies])
               for ch in sc0.model.chains]
     sc = replace(sc0, model=Model(sc0.model.hub, chains))
     assert sc.nonconservative() == ["motor torque (u_motor)"]
@@ -108,7 +108,7 @@ def test_damping_dissipates_rotational_energy_and_keeps_momenta():
 
 def test_locked_hinges_conserve():
     sc0 = random_scenario(109, (4, 3), gravity=True, duration=1.0, dt=1e-4, output_dt=1e-2)
-    chains = [Chain(ch.name, [replace(b, locked=True, theta_dot=0.0) if i in (0, 2) else b
+    chains = [Chain(ch.name, [b.with_hinge(locked=True, theta_dot=0.0) if i in (0, 2) else b
                               for i, b in enumerate(ch.bodies)]) for ch in sc0.model.chains]
     sc = replace(sc0, model=Model(sc0.model.hub, chains))
     for q, d in max_drifts(run(sc)).items():

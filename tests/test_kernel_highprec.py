@@ -161,7 +161,7 @@ def test_highprec_refuses_locked_hinges():
     rng = np.random.default_rng(9)
     model = random_model(rng, (2,))
     chain = model.chains[0]
-    chain = replace(chain, bodies=(chain.bodies[0], replace(chain.bodies[1], locked=True)))
+    chain = replace(chain, bodies=(chain.bodies[0], chain.bodies[1].with_hinge(locked=True)))
     model = replace(model, chains=(chain,))
     with pytest.raises(ValueError, match="locked"):
         highprec.accelerations(model, np.zeros(3), np.zeros(2), np.zeros(2))

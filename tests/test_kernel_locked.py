@@ -26,7 +26,7 @@ def reduced_reference(model, s):
         kin = ref.chain_kinematics(ch, th[c], thd[c], s["omega"])
         M = ref.effector_mass_matrix(kin)
         As, Bs, Cs = ref.effector_A_star(kin), ref.effector_B_star(kin), ref.effector_C_star(kin, u[c])
-        free = np.array([not b.locked for b in ch.bodies])
+        free = np.array([not b.hinge.locked for b in ch.bodies])
         n = ch.n
         At, Bt, Ct = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
         if free.any():

@@ -83,8 +83,9 @@ def test_special_model_is_the_benchmark_chain():
         assert np.array_equal(a.hub.r_BcB_B, b.hub.r_BcB_B)
         assert len(a.chains) == len(b.chains) == 1
         for x, y in zip(a.chains[0].bodies, b.chains[0].bodies, strict=True):
-            for attr in ("mass", "I_Sc_S", "r_ScS_S", "r_SP_P", "s_hat_S", "dcm_S0P", "locked"):
+            for attr in ("mass", "I_Sc_S", "r_ScS_S", "r_SP_P", "s_hat_S", "dcm_S0P"):
                 assert np.array_equal(getattr(x, attr), getattr(y, attr)), (n, attr)
+            assert x.hinge.locked == y.hinge.locked, n
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs a C compiler")

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from kanechain.derivation.model import Body, Chain, Hub, Model, ModelError
+from kanechain.components import Wheel
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model, ModelError
 from kanechain.derivation.samples import random_inertia, random_rotation
 
 
@@ -41,6 +42,27 @@ def _raises(fn, where, words):
 ])
 def test_body_field_errors(field, value, words):
     _raises(lambda: _body(**{field: value}), f"arm.body[2].{field}", words)
+
+
+@pytest.mark.parametrize("hinge, field, words", [
+    (Hinge(k=-1.0), "k", ["must be >= 0", "-1.0"]),
+    (Hinge(c=-0.5), "c", ["must be >= 0"]),
+    (Hinge(theta="a lot"), "theta", ["expected a number"]),
+    (Hinge(u_motor=float("inf")), "u_motor", ["not finite"]),
+    (Hinge(locked=1), "locked", ["true or false"]),
+])
+def test_hinge_errors_name_the_body(hinge, field, words):
+    """The body's hinge is checked with the body's name, field by field."""
+    _raises(lambda: _body(hinge=hinge), f"arm.body[2].{field}", words)
+
+
+def test_body_holds_a_plain_hinge_of_floats():
+    wheel = Wheel(mass=1.0, J_s=0.1, J_t=0.05, theta=1, theta_dot=2, k=3, locked=False)
+    b = _body(hinge=wheel)
+    assert type(b.hinge) is Hinge
+    assert b.hinge == Hinge(theta=1.0, theta_dot=2.0, k=3.0)
+    assert all(type(getattr(b.hinge, f)) is float for f in ("theta", "theta_dot", "k", "c"))
+    assert b.with_hinge(k=4.0).hinge.k == 4.0 and b.hinge.k == 3.0
 
 
 def test_hub_errors():

@@ -11,7 +11,7 @@ import pytest
 
 from kanechain.analysis.advice import fastest_rate, step_warning, system_matrices
 from kanechain.cli import main
-from kanechain.derivation.model import Body, Chain, Hub, Model
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 from kanechain.derivation.reference import energy_momentum
 from kanechain.scenario.loader import load
 from kanechain.scenario import HubState, Scenario, Simulation
@@ -24,8 +24,8 @@ def test_mass_matrix_gives_the_kinetic_energy():
     sc = random_scenario(31, (2, 3), gravity=False)
     M, _, _ = system_matrices(sc)
     w = sc.hub_state.omega_BN_B
-    th = np.array([b.theta for b in sc.bodies()])
-    thd = np.array([b.theta_dot for b in sc.bodies()])
+    th = np.array([b.hinge.theta for b in sc.bodies()])
+    thd = np.array([b.hinge.theta_dot for b in sc.bodies()])
     v = np.array([0.3, -0.1, 0.2])
     em = energy_momentum(sc.model, w, th, thd)
     T = em.T_rot + 0.5 * em.m_sc * np.sum((v + em.cdot_B) ** 2)
@@ -40,7 +40,7 @@ def test_hinged_panel_on_a_heavy_hub(c):
     I_hinge = I_c + m * r * r
     k = 400.0
     panel = Body(mass=m, I_Sc_S=np.diag([I_c, 1.0, 1.5]), r_ScS_S=[0.0, r, 0.0], r_SP_P=[0.0, 1.0, 0.0],
-                 s_hat_S=[1.0, 0.0, 0.0], k=k, c=c, where="p.body[1]")
+                 s_hat_S=[1.0, 0.0, 0.0], hinge=Hinge(k=k, c=c), where="p.body[1]")
     hub = Hub(1e10, np.diag([1e12, 1e12, 1e12]))
     sc = Scenario(model=Model(hub, [Chain("p", [panel])]), simulation=Simulation(duration=1.0, dt=0.01))
     expected = max(abs(np.roots([I_hinge, c, k])))

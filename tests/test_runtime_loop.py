@@ -34,7 +34,7 @@ def everything_on(seed, sizes, gravity=True, period=0.0, dt=1e-2, duration=0.2, 
         names[0]: SmoothedBangBang(theta_final=1.0, a=20.0, T_s=0.02, t_start=0.01),
         names[-1]: BangBang(theta_final=-0.4, a=30.0),
     }
-    chains = [Chain(ch.name, [replace(b, theta_ref=0.0, theta_dot_ref=0.0) if b.where in profiles else b
+    chains = [Chain(ch.name, [b.with_hinge(theta_ref=0.0, theta_dot_ref=0.0) if b.where in profiles else b
                               for b in ch.bodies])  # a profile replaces the constant references
               for ch in base.model.chains]
     return Scenario(model=Model(base.model.hub, chains), simulation=base.simulation,
@@ -140,7 +140,7 @@ def test_references_recorded_are_the_profiles():
     for k in range(0, len(traj.t), 7):
         for i in range(sc.model.n_total):
             th, thd = evaluate(segs[i], traj.t[k])
-            thd += sc.bodies()[i].theta_dot_ref
+            thd += sc.bodies()[i].hinge.theta_dot_ref
             assert abs(traj.theta_ref[k, i] - th) <= 1e-15 * max(1.0, abs(th))
             assert abs(traj.theta_dot_ref[k, i] - thd) <= 1e-13 * max(1.0, abs(thd))
 
@@ -186,7 +186,7 @@ def test_locked_hinges_move_like_fused_rigid_bodies(seed, sizes):
         for i, b in enumerate(ch.bodies):
             lock = i in (0, 2) or (i == 1 and ch.n == 2)
             if lock and i < ch.n - 1:  # keep the last body free so the chain stays regular
-                b = replace(b, locked=True, theta_dot=0.0)
+                b = b.with_hinge(locked=True, theta_dot=0.0)
                 locked.append(b.where)
             bodies.append(b)
         chains.append(Chain(ch.name, bodies))
@@ -257,7 +257,7 @@ def test_duration_not_a_multiple_of_dt_ends_exactly_at_duration():
 
 def test_a_blow_up_is_an_integration_error():
     sc0 = random_scenario(15, (2,), gravity=False, duration=50.0, dt=5.0)
-    stiff = [replace(b, k=1e9) for b in sc0.model.chains[0].bodies]
+    stiff = [b.with_hinge(k=1e9) for b in sc0.model.chains[0].bodies]
     sc = Scenario(model=Model(sc0.model.hub, [Chain("chain1", stiff)]),
                   simulation=sc0.simulation, hub_state=sc0.hub_state)
     with pytest.raises(IntegrationError, match="NaN or infinite"):

@@ -107,7 +107,7 @@ def test_compiled_loop_evaluates_the_same_profiles():
                 names[2]: Constant(0.25)}
     from dataclasses import replace
     from kanechain.derivation.model import Chain
-    chain = Chain("chain1", [replace(b, theta_ref=0.0, theta_dot_ref=0.0) for b in base.model.chains[0].bodies])
+    chain = Chain("chain1", [b.with_hinge(theta_ref=0.0, theta_dot_ref=0.0) for b in base.model.chains[0].bodies])
     sc = replace(base, model=Model(base.model.hub, [chain]), profiles=profiles)
     sm = build(sc)
     x = initial_state(sc, sm.mass_props)

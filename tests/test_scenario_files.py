@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from kanechain.cli import main
-from kanechain.derivation.model import Body, Chain, Hub, Model, ModelError
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model, ModelError
 from kanechain.simulation.integrate import run
 from kanechain.scenario.loader import load
 from kanechain.scenario import CenterOfMass, Gravity, HubState, Scenario, Simulation
@@ -258,7 +258,7 @@ def test_base_and_spec_example_load(tmp_path):
     assert isinstance(sc.hub_state.translation, CenterOfMass)
     spec = load(write(tmp_path, "spec.toml", SPEC_EXAMPLE))
     b = spec.model.chains[0].bodies[0]
-    assert (b.mass, b.k, b.c) == (50.0, 500.0, 100.0)
+    assert (b.mass, b.hinge.k, b.hinge.c) == (50.0, 500.0, 100.0)
     assert spec.simulation.output_times()[-1] == 300.0 and len(spec.simulation.output_times()) == 301
 
 
@@ -314,13 +314,13 @@ def test_python_api_builds_the_same_run_as_the_file(tmp_path):
     from_file = load(write(tmp_path, "s.toml", text))
     arm = Chain("arm", [
         Body(mass=10.0, I_Sc_S=np.diag([1.0, 2.0, 2.5]), r_ScS_S=[0.2, 0.5, 0.1], r_SP_P=[0.0, 1.0, 0.5],
-             s_hat_S=[1.0, 0.0, 0.0], theta=0.1, k=5.0, where="arm.body[1]"),
+             s_hat_S=[1.0, 0.0, 0.0], hinge=Hinge(theta=0.1, k=5.0), where="arm.body[1]"),
         Body(mass=5.0, I_Sc_S=np.diag([0.5, 0.4, 0.3]), r_ScS_S=[0.0, 0.3, 0.0], r_SP_P=[0.0, 1.0, 0.0],
              dcm_S0P=[[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], s_hat_S=[0.0, 0.0, 1.0],
              where="arm.body[2]"),
     ])
     wheel = Chain("wheel", [Body(mass=2.0, I_Sc_S=np.diag([0.1, 0.1, 0.15]), r_ScS_S=[0.0, 0.0, 0.0],
-                                 r_SP_P=[0.5, 0.0, 0.0], s_hat_S=[0.0, 1.0, 0.0], theta_dot=10.0,
+                                 r_SP_P=[0.5, 0.0, 0.0], s_hat_S=[0.0, 1.0, 0.0], hinge=Hinge(theta_dot=10.0),
                                  where="wheel.body[1]")])
     hub = Hub(500.0, [[300.0, 5.0, 0.0], [5.0, 250.0, 1.0], [0.0, 1.0, 200.0]], [0.1, 0.0, -0.05])
     in_code = Scenario(

@@ -26,7 +26,7 @@ def system_matrices(scenario: Scenario):
     model = scenario.model
     hub = model.hub
     bodies = scenario.bodies()
-    free = [i for i, b in enumerate(bodies) if not b.locked]
+    free = [i for i, b in enumerate(bodies) if not b.hinge.locked]
     n = model.n_total
     N = 6 + n
     M = np.zeros((N, N))
@@ -43,7 +43,7 @@ def system_matrices(scenario: Scenario):
     zero = np.zeros((3, n))
     add(hub.mass, hub.r_BcB_B, hub.I_Bc_B, zero, zero)
     off = model.offsets
-    theta = np.array([b.theta for b in bodies])
+    theta = np.array([b.hinge.theta for b in bodies])
     for k, chain in enumerate(model.chains):
         th = theta[off[k]:off[k + 1]]
         m, I, V, W = _chain_partials(chain, th)
@@ -57,8 +57,8 @@ def system_matrices(scenario: Scenario):
     M = M[np.ix_(keep, keep)]
     K = np.zeros_like(M); C = np.zeros_like(M)
     for row, i in enumerate(free, start=6):
-        K[row, row] = bodies[i].k
-        C[row, row] = bodies[i].c
+        K[row, row] = bodies[i].hinge.k
+        C[row, row] = bodies[i].hinge.c
     return M, K, C
 
 
@@ -82,7 +82,7 @@ def fastest_rate(scenario: Scenario) -> float:
     first-order system [[0, 1], [-M^-1 K, -M^-1 C]]."""
     M, K, C = system_matrices(scenario)
     rates = [float(np.linalg.norm(scenario.hub_state.omega_BN_B))]
-    rates += [abs(b.theta_dot) for b in scenario.bodies() if not b.locked]
+    rates += [abs(b.hinge.theta_dot) for b in scenario.bodies() if not b.hinge.locked]
     if M.shape[0] > 6 and (np.any(K) or np.any(C)):
         # (the model checks guarantee M_eff is positive definite)
         M_eff = M[6:, 6:] - M[6:, :6] @ np.linalg.solve(M[:6, :6], M[:6, 6:])

@@ -204,16 +204,16 @@ class Scenario:
                 raise ModelError(f"{key}.profile", f"not a profile: {profile!r}")
         for name, body in zip(names, bodies):
             prof = self.profiles.get(name)
-            if body.locked and body.theta_dot != 0.0:
+            if body.hinge.locked and body.hinge.theta_dot != 0.0:
                 raise ModelError(f"{body.where}.theta_dot", "a locked hinge starts (and stays) at rest")
             if prof is not None:
-                if body.locked:
+                if body.hinge.locked:
                     raise ModelError(f"{name}.profile", "a locked hinge takes no reference profile")
-                if body.theta_ref != 0.0 or body.theta_dot_ref != 0.0:
+                if body.hinge.theta_ref != 0.0 or body.hinge.theta_dot_ref != 0.0:
                     raise ModelError(f"{name}.profile",
                                      "give a profile or theta_ref/theta_dot_ref, not both")
                 with within(f"{name}.profile"):
-                    prof.segments(body.theta)  # solves t_b: a travel too short fails here
+                    prof.segments(body.hinge.theta)  # solves t_b: a travel too short fails here
 
     # -- what the compiled loop and the checks need -------------------------
 
@@ -224,8 +224,8 @@ class Scenario:
         """Per DOF, theta_ref(t) as polynomial segments."""
         out = []
         for name, body in zip(self.model.dof_names, self.bodies()):
-            prof: Profile = self.profiles.get(name, Constant(body.theta_ref))
-            out.append(prof.segments(body.theta))
+            prof: Profile = self.profiles.get(name, Constant(body.hinge.theta_ref))
+            out.append(prof.segments(body.hinge.theta))
         return out
 
     def nonconservative(self) -> list[str]:
@@ -234,13 +234,13 @@ class Scenario:
         Locked hinges do no work and count as conservative."""
         why = []
         names = self.model.dof_names
-        free = [(n, b) for n, b in zip(names, self.bodies()) if not b.locked]
-        if any(b.c != 0.0 for _, b in free):
+        free = [(n, b) for n, b in zip(names, self.bodies()) if not b.hinge.locked]
+        if any(b.hinge.c != 0.0 for _, b in free):
             why.append("damping (c > 0)")
-        if any(b.u_motor != 0.0 for _, b in free):
+        if any(b.hinge.u_motor != 0.0 for _, b in free):
             why.append("motor torque (u_motor)")
         moving = [n for n, b in free
-                  if b.theta_dot_ref != 0.0 or (n in self.profiles and self.profiles[n].moving())]
+                  if b.hinge.theta_dot_ref != 0.0 or (n in self.profiles and self.profiles[n].moving())]
         if moving:
             why.append("moving references (" + ", ".join(moving) + ")")
         if np.any(self.loads.L_B):

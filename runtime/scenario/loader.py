@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..derivation.model import Body, Chain, Hub, Model, ModelError
+from ..derivation.model import Body, Chain, Hinge, Hub, Model, ModelError
 from ..errors import within
 from . import CenterOfMass, Gravity, HubState, Loads, PointB, Scenario, Simulation
 from .controller import MrpPD
@@ -163,6 +163,6 @@ def _body(t: Table):
               r_SP_P=t.vector("r_SP_P"), s_hat_S=t.vector("s_hat_S"),
               dcm_S0P=t.matrix("dcm_S0P", np.eye(3)))
     hinge, profile = hinge_inputs(t)
-    body = Body(where=t.where, **kw, **hinge)
+    body = Body(where=t.where, **kw, hinge=Hinge(**hinge))
     t.finish()
     return body, profile

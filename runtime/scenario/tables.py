@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..derivation.model import ModelError
+from ..derivation.model import HINGE_NUMBERS, ModelError
 from ..errors import within
 from .profiles import KINDS as PROFILE_KINDS
 
@@ -113,16 +113,12 @@ def _kind(v) -> str:
     return f"{type(v).__name__} {v!r}"
 
 
-
 # -- one DOF's hinge inputs and its [profile] ----------------------------------
 
-BODY_NUMBERS = ("theta", "theta_dot", "k", "c", "u_motor", "theta_ref", "theta_dot_ref")
-
-
 def hinge_inputs(t: Table):
-    """The hinge keys of a body's (or a component DOF's) table, as Body keyword
-    arguments, and its optional ``[profile]`` (a Profile or None)."""
-    kw = {key: t.number(key, 0.0) for key in BODY_NUMBERS}
+    """The hinge keys of a body's (or a component DOF's) table, as ``Hinge``
+    keyword arguments, and its optional ``[profile]`` (a Profile or None)."""
+    kw = {key: t.number(key, 0.0) for key in HINGE_NUMBERS}
     kw["locked"] = t.boolean("locked", False)
     profile = None
     p = t.table("profile")

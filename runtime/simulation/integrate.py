@@ -54,8 +54,8 @@ def initial_state(scenario: Scenario, mass_props) -> np.ndarray:
     v_BN = v_CN - [NB] cdot (cdot the inertial velocity of C relative to B)."""
     hs = scenario.hub_state
     bodies = scenario.bodies()
-    theta = np.array([b.theta for b in bodies])
-    theta_dot = np.array([b.theta_dot for b in bodies])
+    theta = np.array([b.hinge.theta for b in bodies])
+    theta_dot = np.array([b.hinge.theta_dot for b in bodies])
     tr = hs.translation
     r, v = np.zeros(3), np.zeros(3)
     if isinstance(tr, PointB):
@@ -83,8 +83,8 @@ def build(scenario: Scenario, solver: str = "recursive"):
     kernel = Kernel(scenario.model, solver=solver)
     return Simulator(
         kernel, api_capsule(),
-        k=[b.k for b in bodies], c=[b.c for b in bodies], u_motor=[b.u_motor for b in bodies],
-        rate_bias=[b.theta_dot_ref for b in bodies],
+        k=[b.hinge.k for b in bodies], c=[b.hinge.c for b in bodies],
+        u_motor=[b.hinge.u_motor for b in bodies], rate_bias=[b.hinge.theta_dot_ref for b in bodies],
         seg_start=seg_start, seg_t0=seg_t0, seg_coef=seg_coef,
         mu=scenario.gravity.mu if scenario.gravity else 0.0,
         L_B=scenario.loads.L_B, F_N=scenario.loads.F_N,

@@ -117,10 +117,10 @@ def _spinning_body(body, module):
     sb.setR_ScS_S(_col(body.r_ScS_S))
     sb.setR_SP_P(_col(body.r_SP_P))
     sb.setSHat_S(_col(body.s_hat_S))
-    sb.setThetaInit(body.theta)
-    sb.setThetaDotInit(body.theta_dot)
-    sb.setK(body.k)
-    sb.setC(body.c)
+    sb.setThetaInit(body.hinge.theta)
+    sb.setThetaDotInit(body.hinge.theta_dot)
+    sb.setK(body.hinge.k)
+    sb.setC(body.hinge.c)
     return sb
 
 
@@ -128,8 +128,8 @@ def initial_C_state(model: Model, hub: HubState) -> tuple[np.ndarray, np.ndarray
     """r_CN_N, v_CN_N from B's state: r_C = r_B + [NB] c, v_C = v_B + [NB] cdot."""
     if hub.r_CN_N is not None:
         return np.asarray(hub.r_CN_N, float), np.asarray(hub.v_CN_N, float)
-    theta = [b.theta for ch in model.chains for b in ch.bodies]
-    theta_dot = [b.theta_dot for ch in model.chains for b in ch.bodies]
+    theta = [b.hinge.theta for ch in model.chains for b in ch.bodies]
+    theta_dot = [b.hinge.theta_dot for ch in model.chains for b in ch.bodies]
     em = energy_momentum(model, np.asarray(hub.omega_BN_B, float), theta, theta_dot)
     NB = mrp_to_dcm(np.asarray(hub.sigma_BN, float)).T
     r_C = np.asarray(hub.r_BN_N, float) + NB @ em.c_B
@@ -180,7 +180,7 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
             sb = _spinning_body(body, sbnd)
             eff.addSpinningBody(sb)
             keep.append(sb)
-        u = [b.u_motor for b in chain.bodies]
+        u = [b.hinge.u_motor for b in chain.bodies]
         if any(u):
             if chain.n > MAX_MOTOR_TORQUES:
                 raise ValueError(f"{chain.name}: Basilisk's motor-torque message holds at most "
@@ -190,7 +190,7 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
             msg = messaging.ArrayMotorTorqueMsg().write(payload)
             eff.motorTorqueInMsg.subscribeTo(msg)
             keep.append(msg)
-        locked = [int(b.locked) for b in chain.bodies]
+        locked = [int(b.hinge.locked) for b in chain.bodies]
         if any(locked):
             if chain.n > MAX_MOTOR_TORQUES:
                 raise ValueError(f"{chain.name}: Basilisk's lock message holds at most "
@@ -201,10 +201,10 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
             eff.motorLockInMsg.subscribeTo(msg)
             keep.append(msg)
         for i, body in enumerate(chain.bodies):
-            if body.theta_ref or body.theta_dot_ref:
+            if body.hinge.theta_ref or body.hinge.theta_dot_ref:
                 payload = messaging.HingedRigidBodyMsgPayload()
-                payload.theta = body.theta_ref
-                payload.thetaDot = body.theta_dot_ref
+                payload.theta = body.hinge.theta_ref
+                payload.thetaDot = body.hinge.theta_dot_ref
                 msg = messaging.HingedRigidBodyMsg().write(payload)
                 eff.spinningBodyRefInMsgs[i].subscribeTo(msg)
                 keep.append(msg)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kanechain.derivation.model import Body, Chain, Hub, Model
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 
 SOLVERS = ("recursive", "dense")
 
@@ -47,7 +47,7 @@ def random_body(rng, where, massless=False, locked=False) -> Body:
         r_SP_P=rng.normal(scale=0.8, size=3),
         s_hat_S=random_unit(rng),
         dcm_S0P=random_rotation(rng),
-        locked=locked,
+        hinge=Hinge(locked=locked),
         where=where,
     )
 

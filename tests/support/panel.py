@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kanechain.derivation.model import Body, Chain, Hub, Model
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 
 HUB_MASS = 1000.0
 HUB_INERTIA = ((3750.0, 0.0, 0.0), (0.0, 3750.0, 0.0), (0.0, 0.0, 1500.0))  # m/12 (l^2+h^2, ...)
@@ -25,8 +25,8 @@ SUBPANEL_INERTIA = ((21.75, 0.0, 0.0), (0.0, 15.15, 0.0), (0.0, 0.0, 36.6))
 SUBPANEL_COM = (0.0, 1.8, 0.0)
 HINGE_SPACING = (0.0, 3.6, 0.0)
 FIRST_HINGE = (0.0, 1.5, 2.85)
-BENDING = dict(s_hat_S=(1.0, 0.0, 0.0), k=400.0, c=80.0)
-TORSION = dict(s_hat_S=(0.0, 1.0, 0.0), k=20.0, c=10.0)
+BENDING_AXIS, BENDING = (1.0, 0.0, 0.0), dict(k=400.0, c=80.0)
+TORSION_AXIS, TORSION = (0.0, 1.0, 0.0), dict(k=20.0, c=10.0)
 
 # A tumbling hub and a deflected panel, so every term of the dynamics is
 # exercised (Basilisk's cost does not depend on the state, kanechain's neither).
@@ -41,11 +41,11 @@ def panel_model(n_dof: int) -> Model:
     bodies = []
     for p in range(n_dof // 2):
         bodies.append(Body(mass=0.0, I_Sc_S=np.zeros((3, 3)), r_ScS_S=np.zeros(3),
-                           r_SP_P=FIRST_HINGE if p == 0 else HINGE_SPACING,
-                           theta=INITIAL_BENDING, where=f"panel.body[{2 * p + 1}]", **BENDING))
+                           r_SP_P=FIRST_HINGE if p == 0 else HINGE_SPACING, s_hat_S=BENDING_AXIS,
+                           hinge=Hinge(theta=INITIAL_BENDING, **BENDING), where=f"panel.body[{2 * p + 1}]"))
         bodies.append(Body(mass=SUBPANEL_MASS, I_Sc_S=SUBPANEL_INERTIA, r_ScS_S=SUBPANEL_COM,
-                           r_SP_P=np.zeros(3), theta=INITIAL_TORSION,
-                           where=f"panel.body[{2 * p + 2}]", **TORSION))
+                           r_SP_P=np.zeros(3), s_hat_S=TORSION_AXIS,
+                           hinge=Hinge(theta=INITIAL_TORSION, **TORSION), where=f"panel.body[{2 * p + 2}]"))
     return Model(Hub(HUB_MASS, HUB_INERTIA), (Chain("panel", tuple(bodies)),))
 
 
@@ -77,6 +77,6 @@ def panel_scenario_toml(n_dof: int, duration: float, dt: float, output_dt: float
             lines += ["", "[[effector.body]]", f"mass = {_num(b.mass)}", f"I_Sc_S = {_mat(b.I_Sc_S)}",
                       f"r_ScS_S = {_vec(b.r_ScS_S)}", f"r_SP_P = {_vec(b.r_SP_P)}",
                       f"dcm_S0P = {_mat(b.dcm_S0P)}", f"s_hat_S = {_vec(b.s_hat_S)}",
-                      f"theta = {_num(b.theta)}", f"theta_dot = {_num(b.theta_dot)}",
-                      f"k = {_num(b.k)}", f"c = {_num(b.c)}"]
+                      f"theta = {_num(b.hinge.theta)}", f"theta_dot = {_num(b.hinge.theta_dot)}",
+                      f"k = {_num(b.hinge.k)}", f"c = {_num(b.hinge.c)}"]
     return "\n".join(lines) + "\n"

@@ -51,7 +51,7 @@ def to_pinocchio(model: Model, exact_axes: bool = True) -> pin.Model:
     """The Pinocchio model of a kanechain model (module docstring)."""
     for chain in model.chains:
         for body in chain.bodies:
-            if body.locked:
+            if body.hinge.locked:
                 raise ValueError(f"{body.where}: locked hinges are not mapped to Pinocchio")
     pm = pin.Model()
     pm.gravity = pin.Motion.Zero()

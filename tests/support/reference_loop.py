@@ -20,17 +20,17 @@ from kanechain.scenario.profiles import evaluate
 
 class ReferenceLoop:
     def __init__(self, scenario: Scenario):
-        if any(b.locked for b in scenario.bodies()):
+        if any(b.hinge.locked for b in scenario.bodies()):
             raise ValueError("the NumPy reference has no locked hinges")
         self.scn = scenario
         self.model = scenario.model
         self.n = scenario.model.n_total
         self.segments = scenario.reference_segments()
         bodies = scenario.bodies()
-        self.k = np.array([b.k for b in bodies])
-        self.c = np.array([b.c for b in bodies])
-        self.u_motor = np.array([b.u_motor for b in bodies])
-        self.rate_bias = np.array([b.theta_dot_ref for b in bodies])
+        self.k = np.array([b.hinge.k for b in bodies])
+        self.c = np.array([b.hinge.c for b in bodies])
+        self.u_motor = np.array([b.hinge.u_motor for b in bodies])
+        self.rate_bias = np.array([b.hinge.theta_dot_ref for b in bodies])
         self.mu = scenario.gravity.mu if scenario.gravity else 0.0
         ctrl = scenario.controller
         self.gains = ctrl.gains(scenario.model) if ctrl else None

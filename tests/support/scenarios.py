@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kanechain.derivation.model import Body, Chain, Hub, Model
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 from kanechain.derivation.reference import prv_dcm, tilde
 from kanechain.scenario import Gravity, HubState, Loads, PointB, Scenario, Simulation
 from kanechain.scenario.orbit import Orbit
@@ -54,7 +54,7 @@ def random_body(rng, where: str, *, spring: bool = True, inputs: bool = False) -
         kw.update(c=rng.uniform(0.1, 0.5) * I_axis, u_motor=rng.uniform(-1.0, 1.0),
                   theta_dot_ref=rng.uniform(-0.1, 0.1))
     return Body(mass=mass, I_Sc_S=I, r_ScS_S=r_Sc, r_SP_P=rng.uniform(-1.5, 1.5, 3),
-                s_hat_S=s_hat, dcm_S0P=random_rotation(rng), where=where, **kw)
+                s_hat_S=s_hat, dcm_S0P=random_rotation(rng), where=where, hinge=Hinge(**kw))
 
 
 def random_model(rng, sizes, *, spring: bool = True, inputs: bool = False) -> Model:
@@ -107,9 +107,9 @@ def fuse_locked(model: Model) -> Model:
         for body in chain.bodies:
             r_SP = parent_shift + parent_R @ body.r_SP_P
             dcm = body.dcm_S0P @ parent_R.T      # [S0 P] from [S0 P'] [P' P]
-            if body.locked:
+            if body.hinge.locked:
                 # frame of this body in its parent: [S P] = [S S0(theta)] [S0 P]
-                dcm_SP = prv_dcm(body.s_hat_S, body.theta) @ dcm
+                dcm_SP = prv_dcm(body.s_hat_S, body.hinge.theta) @ dcm
                 R_PS = dcm_SP.T
                 r_c_P = r_SP + R_PS @ body.r_ScS_S
                 I_P = R_PS @ body.I_Sc_S @ R_PS.T
@@ -120,9 +120,7 @@ def fuse_locked(model: Model) -> Model:
                 parent_R, parent_shift = R_PS, r_SP
             else:
                 out.append(dict(mass=body.mass, I_Sc_S=body.I_Sc_S.copy(), r_ScS_S=body.r_ScS_S.copy(),
-                                r_SP_P=r_SP, s_hat_S=body.s_hat_S, dcm_S0P=dcm, theta=body.theta,
-                                theta_dot=body.theta_dot, k=body.k, c=body.c, u_motor=body.u_motor,
-                                theta_ref=body.theta_ref, theta_dot_ref=body.theta_dot_ref,
+                                r_SP_P=r_SP, s_hat_S=body.s_hat_S, dcm_S0P=dcm, hinge=body.hinge,
                                 where=body.where))
                 parent_R, parent_shift = np.eye(3), np.zeros(3)
         bodies = [Body(**d) for d in out]
