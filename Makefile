@@ -16,7 +16,7 @@ $(VENV)/bin/activate:
 # extensions are built in place (next to their sources, in generated/ and
 # runtime/simulation/); rebuild only when their sources or the build
 # settings changed.
-COMPILED := pyproject.toml $(shell find runtime generated \
+COMPILED := pyproject.toml templates/build.py $(shell find runtime generated \
 	-name '*.pyx' -o -name '*.pxd' -o -name '*.c' -o -name '*.h' 2>/dev/null)
 
 $(VENV)/.installed: $(VENV)/bin/activate $(COMPILED)

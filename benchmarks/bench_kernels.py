@@ -60,6 +60,7 @@ import numpy as np
 
 from kanechain.derivation.model import Model
 from kanechain.derivation.reference import accelerations
+from kanechain.templates.build import C_FLAGS, compiler
 
 from tests.support.kernel_chain import SIZES, chain_model, chain_state
 from .results_io import RESULTS, merge_rows
@@ -75,7 +76,6 @@ BENCHMARK = "kernel-eval"
 # default MPL limits).
 PIN_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
                "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
-NATIVE = ["-O3", "-march=native", "-DNDEBUG"]
 QUIET = ["-w"]  # Eigen and boost headers warn a lot under -O3; none of it is ours
 
 
@@ -120,7 +120,7 @@ def build_pinocchio(wheel_lib: bool) -> Path:
                "-o", str(out), f"-L{lib}", "-lpinocchio_default", f"-Wl,-rpath,{lib}"]
     else:
         out = BUILD / "pinocchio_aba_bench"
-        cmd = [cxx, "-std=c++17", *NATIVE, *QUIET, *PIN_DEFINES, f"-I{inc}", f"-I{eigen}", str(src),
+        cmd = [cxx, "-std=c++17", *C_FLAGS, *QUIET, *PIN_DEFINES, f"-I{inc}", f"-I{eigen}", str(src),
                "-o", str(out)]
     return _build(out, cmd, [src, CPP / "timing.h"])
 
@@ -177,8 +177,7 @@ def build_kernel(specials) -> Path:
         srcs += [table, *(gen / f"kc_{k}.c" for k in specials)]
         defines = ["-DKC_WITH_SPECIALS"]
     out = BUILD / "kc_kernel_bench"
-    cc = os.environ.get("CC", "gcc")
-    cmd = [cc, "-std=c11", *NATIVE, *defines, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o", str(out),
+    cmd = [*compiler(), *C_FLAGS, *defines, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o", str(out),
            "-lm"]
     headers = [gen / "kanechain_kernel.h", gen / "kanechain_kernel_body.h", CPP / "timing.h"]
     headers += sorted({gen / h for _, _, h in specials.values()})
@@ -263,9 +262,9 @@ def rel_diff(a, b) -> float:
 
 def setup_info() -> dict:
     import pinocchio
-    cc = os.environ.get("CC", "gcc")
-    version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()
-    return {"compiler": version[0] if version else cc, "flags": " ".join(NATIVE),
+    cc = compiler()
+    version = subprocess.run([*cc, "--version"], capture_output=True, text=True).stdout.splitlines()
+    return {"compiler": version[0] if version else " ".join(cc), "flags": " ".join(C_FLAGS),
             "pinocchio": pinocchio.__version__, "python": sys.version.split()[0],
             "numpy": np.__version__}
 

@@ -18,6 +18,7 @@ import pytest
 
 from kanechain.generated._kernels import Kernel
 from kanechain.templates import specializations as spz
+from kanechain.templates.build import C_FLAGS, compiler
 from .support.kernels import rel
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,10 +98,10 @@ def test_specialized_kernels_match_the_general_kernel(tmp_path):
     objs = []
     for sp in specials:   # one translation unit each, as the header says
         obj = tmp_path / f"{sp.name}.o"
-        subprocess.run(["gcc", "-std=c99", "-O3", "-march=native", "-Wall", "-Werror", "-I", str(GEN), "-c",
+        subprocess.run([*compiler(), *C_FLAGS, "-Wall", "-Werror", "-I", str(GEN), "-c",
                         str(GEN / f"kc_{sp.name}.c"), "-o", str(obj)], check=True)
         objs.append(str(obj))
-    subprocess.run(["gcc", "-std=c99", "-O3", "-march=native", "-Wall", "-Werror", "-I", str(GEN), str(src), *objs, "-lm",
+    subprocess.run([*compiler(), *C_FLAGS, "-Wall", "-Werror", "-I", str(GEN), str(src), *objs, "-lm",
                     "-o", str(exe)], check=True)
 
     rng = np.random.default_rng(2024)
