@@ -35,9 +35,10 @@ demo: install
 check-derivation: install
 	$(VPY) -m kanechain.derivation.check
 
-derive: $(VENV)/bin/activate
-	$(VPIP) install -q jinja2 numpy sympy
-	$(VPY) -m templates.render generated
+# The generator runs from the editable install (order-only: a template change
+# that breaks the build must not stop the next derive from fixing it).
+derive: | $(VENV)/.installed
+	$(VPY) -m kanechain.templates.render generated
 
 # the bench extra (Pinocchio, Basilisk, Eigen headers) on top of the test install
 $(VENV)/.bench-installed: $(VENV)/.installed

@@ -258,10 +258,24 @@ class Model:
         return tuple(f"{c.name}.body[{i + 1}]" for c in self.chains for i in range(c.n))
 
 
-def _chain_partials(chain: Chain, theta: np.ndarray):
-    """Partial velocities of every body's CoM and partial angular velocities
-    with respect to every hinge rate (Table 2, rows 7..6+N), hub held fixed,
-    in B components: V[j, a] and W[j, a] for body j, hinge a."""
+@dataclass(frozen=True)
+class ChainPartials:
+    """Per body j of a chain at given angles, B components: mass m[j],
+    inertia about its CoM I[j], CoM position from B r_Sc[j] (Eq. 17), and
+    the partial velocity of its CoM V[j, a] and partial angular velocity
+    W[j, a] with respect to hinge rate a (Table 2, rows 7..6+N), hub held
+    fixed."""
+
+    m: np.ndarray
+    I: np.ndarray
+    r_Sc: np.ndarray
+    V: np.ndarray
+    W: np.ndarray
+
+
+def chain_partials(chain: Chain, theta: np.ndarray) -> ChainPartials:
+    """The chain's forward pass (frames and points from the hub outward) and
+    its partial-velocity table."""
     n = chain.n
     s = np.zeros((n, 3)); r_S = np.zeros((n, 3)); r_Sc = np.zeros((n, 3))
     I = np.zeros((n, 3, 3)); m = np.zeros(n)
@@ -281,14 +295,14 @@ def _chain_partials(chain: Chain, theta: np.ndarray):
     outboard = np.tril(np.ones((n, n)))  # [j, a] = 1 when body j is outboard of (or is) hinge a
     V = np.cross(s[None, :, :], r_Sc[:, None, :] - r_S[None, :, :]) * outboard[:, :, None]
     W = np.broadcast_to(s[None, :, :], (n, n, 3)) * outboard[:, :, None]
-    return m, I, V, W
+    return ChainPartials(m, I, r_Sc, V, W)
 
 
 def effector_mass_matrix_fast(chain: Chain, theta) -> np.ndarray:
     """M_theta (Eq. 48) assembled from the partial-velocity table, vectorized
     (used for validation, where the literal triple sum would cost O(N^3))."""
-    m, I, V, W = _chain_partials(chain, np.asarray(theta, float))
-    return np.einsum("j,jax,jbx->ab", m, V, V) + np.einsum("jax,jxy,jby->ab", W, I, W)
+    p = chain_partials(chain, np.asarray(theta, float))
+    return np.einsum("j,jax,jbx->ab", p.m, p.V, p.V) + np.einsum("jax,jxy,jby->ab", p.W, p.I, p.W)
 
 
 def check_chain_regular(chain: Chain) -> None:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kanechain.analysis import plotting
 from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 from kanechain.scenario import readers
 from kanechain.scenario.tables import dof_name, read_hinge, subtable
@@ -61,11 +62,7 @@ def slew_scenario():
 
 
 def figure(traj, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = plotting.pyplot()
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     for i, label in enumerate(["azimuth", "elevation"]):
         line, = a.plot(traj.t, np.degrees(traj.theta[:, i]), label=f"{label} ({traj.dof_names[i]})")

@@ -98,16 +98,14 @@ def fastest_mode(n: int) -> float:
     M the effector mass matrix (Eq. 48) at theta = 0."""
     import numpy as np
 
+    from kanechain.analysis.advice import mode_rate
     from kanechain.components import flexible_panel
     from kanechain.derivation.reference import chain_kinematics, effector_mass_matrix
 
     chain = flexible_panel("panel", n_subpanels=n, **PANEL)
     kin = chain_kinematics(chain, np.zeros(chain.n), np.zeros(chain.n), np.zeros(3))
-    M_inv = np.linalg.inv(effector_mass_matrix(kin))
-    K = np.diag([b.hinge.k for b in chain.bodies])
-    C = np.diag([b.hinge.c for b in chain.bodies])
-    A = np.block([[np.zeros((chain.n, chain.n)), np.eye(chain.n)], [-M_inv @ K, -M_inv @ C]])
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
+    return mode_rate(effector_mass_matrix(kin), np.diag([b.hinge.k for b in chain.bodies]),
+                     np.diag([b.hinge.c for b in chain.bodies]))
 
 
 def _vec(v) -> str:

@@ -23,6 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from kanechain.analysis import plotting
+from kanechain.analysis.verify import drift
+
 HERE = Path(__file__).resolve().parent
 ARM_FILE = HERE / "robotic_arm.toml"
 PANEL_FILE = HERE / "flexible_panel.toml"
@@ -121,26 +124,9 @@ def panel_labels(scenario) -> tuple[list[str], list[str]]:
 # ---------------------------------------------------------------------------
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _finish(fig, title: str, path: Path) -> Path:
-    fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    _pyplot().close(fig)
-    return path
-
-
 def arm_figures(traj, scenario, folder: Path) -> list[Path]:
     """Fig. 9 (angles and rates with their references) and Fig. 10 (hub)."""
-    plt = _pyplot()
+    plt = plotting.pyplot()
     t = traj.t / 60.0
     labels = arm_labels(scenario)
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
@@ -157,7 +143,7 @@ def arm_figures(traj, scenario, folder: Path) -> list[Path]:
     for ax in (a, b):
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    p9 = _finish(fig, "Robotic arm: time history of all degrees of freedom (cf. paper Fig. 9)",
+    p9 = plotting.finish(fig, "Robotic arm: time history of all degrees of freedom (cf. paper Fig. 9)",
                  folder / "robotic_arm_joints.png")
 
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
@@ -172,14 +158,14 @@ def arm_figures(traj, scenario, folder: Path) -> list[Path]:
     for ax in (a, b):
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    p10 = _finish(fig, "Robotic arm: time history of the hub's states (cf. paper Fig. 10)",
+    p10 = plotting.finish(fig, "Robotic arm: time history of the hub's states (cf. paper Fig. 10)",
                   folder / "robotic_arm_hub.png")
     return [p9, p10]
 
 
 def panel_figures(traj, scenario, folder: Path, stem: str = "flexible_panel") -> list[Path]:
     """Fig. 12 (bending and torsion angles and rates) and Fig. 13 (hub errors)."""
-    plt = _pyplot()
+    plt = plotting.pyplot()
     t = traj.t / 60.0
     bend, twist = panel_labels(scenario)
     n = len(bend)
@@ -200,7 +186,7 @@ def panel_figures(traj, scenario, folder: Path, stem: str = "flexible_panel") ->
             ax.grid(True, alpha=0.3)
             ax.legend(loc="best", fontsize=7, ncol=2 if n > 5 else 1)
         axes[1, r].set_xlabel("time [min]")
-    p12 = _finish(fig, f"Flexible panel ({n} subpanels): time history of all degrees of freedom "
+    p12 = plotting.finish(fig, f"Flexible panel ({n} subpanels): time history of all degrees of freedom "
                        "(cf. paper Fig. 12)", folder / f"{stem}_hinges.png")
 
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
@@ -217,37 +203,14 @@ def panel_figures(traj, scenario, folder: Path, stem: str = "flexible_panel") ->
     for ax in (a, b):
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    p13 = _finish(fig, f"Flexible panel ({n} subpanels): time history of the hub's states "
+    p13 = plotting.finish(fig, f"Flexible panel ({n} subpanels): time history of the hub's states "
                        "(cf. paper Fig. 13)", folder / f"{stem}_hub.png")
     return [p12, p13]
 
 
 def conservation_figure(traj, dt: float, path: Path) -> Path:
-    """Fig. B1: relative change from t = 0 of the four constants of motion."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-    panels = [("H_orb_N", "(a) orbital angular momentum $H_{orb}$", axes[0, 0]),
-              ("E_orb", "(b) orbital energy $E_{orb}$", axes[0, 1]),
-              ("H_rot_N", "(c) rotational angular momentum about C $H_{rot}$", axes[1, 0]),
-              ("E_rot", "(d) rotational energy $E_{rot}$ (kinetic + springs)", axes[1, 1])]
-    for key, title, ax in panels:
-        x = np.asarray(getattr(traj, key), float)
-        if x.ndim == 2:
-            scale = np.linalg.norm(x[0])
-            for k, comp in enumerate("xyz"):
-                ax.plot(traj.t, (x[:, k] - x[0, k]) / scale, label=f"{comp} (N frame)")
-            ax.legend(loc="best", fontsize=8)
-            ax.set_ylabel("relative difference $(H - H_0)/|H_0|$")
-        else:
-            ax.plot(traj.t, (x - x[0]) / abs(x[0]))
-            ax.set_ylabel("relative difference $(E - E_0)/|E_0|$")
-        ax.set_title(title, fontsize=10)
-        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
-        ax.grid(True, alpha=0.3)
-    for ax in axes[1]:
-        ax.set_xlabel("time [s]")
-    return _finish(fig, f"{traj.name}: conservation (cf. paper Fig. B1), RK4 dt = {dt:.3g} s",
-                   path)
+    """Fig. B1: change from t = 0 of the four constants of motion."""
+    return plotting.conservation_figure(traj, path, f"conservation (cf. paper Fig. B1), RK4 dt = {dt:.3g} s")
 
 
 # ---------------------------------------------------------------------------
@@ -255,19 +218,14 @@ def conservation_figure(traj, dt: float, path: Path) -> Path:
 # ---------------------------------------------------------------------------
 
 
-def relative_drift(x: np.ndarray) -> float:
-    """max_t |x(t) - x(0)| / |x(0)| (vector norms for vectors)."""
-    x = np.asarray(x, float)
-    d = x - x[0]
-    if x.ndim == 2:
-        return float(np.max(np.linalg.norm(d, axis=1)) / np.linalg.norm(x[0]))
-    return float(np.max(np.abs(d)) / abs(x[0]))
+def max_drift(traj, quantity: str) -> float:
+    """max_t |x(t) - x(0)| / |x(0)| (vector norms for vectors), the verify command's drift."""
+    return drift(traj, quantity).max
 
 
 def conservation_lines(traj) -> list[str]:
-    return [f"  drift (max relative from t = 0): E_orb {relative_drift(traj.E_orb):.2e}, "
-            f"H_orb_N {relative_drift(traj.H_orb_N):.2e}, E_rot {relative_drift(traj.E_rot):.2e}, "
-            f"H_rot_N {relative_drift(traj.H_rot_N):.2e}"]
+    return ["  drift (max relative from t = 0): "
+            + ", ".join(f"{q} {max_drift(traj, q):.2e}" for q in ("E_orb", "H_orb_N", "E_rot", "H_rot_N"))]
 
 
 def arm_summary(traj, scenario, wall: float) -> str:
@@ -285,8 +243,8 @@ def arm_summary(traj, scenario, wall: float) -> str:
               f"  final hub attitude sigma_BN = {np.array2string(traj.sigma_BN[-1], precision=6)}",
               f"  rotational angular momentum about C (zero at start): max |H_rot_N| = "
               f"{np.max(np.linalg.norm(traj.H_rot_N, axis=1)):.2e} N m s",
-              f"  orbital drift (max relative): E_orb {relative_drift(traj.E_orb):.2e}, "
-              f"H_orb_N {relative_drift(traj.H_orb_N):.2e}"]
+              f"  orbital drift (max relative): E_orb {max_drift(traj, 'E_orb'):.2e}, "
+              f"H_orb_N {max_drift(traj, 'H_orb_N'):.2e}"]
     return "\n".join(lines)
 
 
@@ -304,8 +262,8 @@ def panel_summary(traj, scenario, wall: float) -> str:
              f"{np.degrees(np.max(np.abs(traj.theta))):.3f}, in the last minute "
              f"{np.degrees(np.max(np.abs(traj.theta[last]))):.2e}, final "
              f"{np.degrees(np.max(np.abs(traj.theta[-1]))):.2e}",
-             f"  orbital drift (max relative): E_orb {relative_drift(traj.E_orb):.2e}, "
-             f"H_orb_N {relative_drift(traj.H_orb_N):.2e}"]
+             f"  orbital drift (max relative): E_orb {max_drift(traj, 'E_orb'):.2e}, "
+             f"H_orb_N {max_drift(traj, 'H_orb_N'):.2e}"]
     return "\n".join(lines)
 
 

@@ -1,6 +1,6 @@
 """The generator behind ``make derive``: renders templates/*.jinja into generated/.
 
-    python -m templates.render OUTDIR
+    python -m kanechain.templates.render OUTDIR
 
 Everything that varies between emitted files (names, layouts, signatures,
 baked-in numbers) is prepared here and in the small modules next to it; the
@@ -102,7 +102,7 @@ def write(outdir: Path) -> list[Path]:
 
 def main(argv: list[str]) -> int:
     if len(argv) != 2:
-        print("usage: python -m templates.render OUTDIR", file=sys.stderr)
+        print("usage: python -m kanechain.templates.render OUTDIR", file=sys.stderr)
         return 2
     for path in write(Path(argv[1])):
         print(path)

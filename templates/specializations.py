@@ -13,8 +13,9 @@ builds the same model; a test checks they agree).
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
+
+from ..derivation.model import Body, Chain, Hub, Model
 
 # Only where the benchmark shows they pay: `make bench` times each of these against the general
 # kernel on the same chain (benchmarks/results.md, the kanechain-c-special-* columns).  Beyond a
@@ -33,20 +34,12 @@ BENDING = (1.0, 0.0, 0.0)
 TORSION = (0.0, 1.0, 0.0)
 
 
-def _model_module():
-    # the generator runs as `templates.render` from the source tree (make derive) and as
-    # `kanechain.templates.render` when installed; derivation sits beside it either way
-    root = "kanechain." if __package__.startswith("kanechain.") else ""
-    return importlib.import_module(root + "derivation.model")
-
-
 def panel_model(n: int):
-    mod = _model_module()
-    bodies = [mod.Body(mass=SUBPANEL_MASS, I_Sc_S=SUBPANEL_INERTIA, r_ScS_S=SUBPANEL_COM,
+    bodies = [Body(mass=SUBPANEL_MASS, I_Sc_S=SUBPANEL_INERTIA, r_ScS_S=SUBPANEL_COM,
                        r_SP_P=FIRST_HINGE if i == 0 else HINGE_SPACING,
                        s_hat_S=BENDING if i % 2 == 0 else TORSION, where=f"panel.body[{i + 1}]")
               for i in range(n)]
-    return mod.Model(mod.Hub(HUB_MASS, HUB_INERTIA), [mod.Chain("panel", bodies)])
+    return Model(Hub(HUB_MASS, HUB_INERTIA), [Chain("panel", bodies)])
 
 
 @dataclass(frozen=True)

@@ -16,10 +16,10 @@ Both keep the general entry-point signature.
 
 from __future__ import annotations
 
-import importlib
 import re
 from dataclasses import dataclass
 
+from ..derivation import symbolic_kernel
 from . import specializations
 
 SYMPY_SIZES = (1, 2, 3)
@@ -28,15 +28,6 @@ PANEL_SIZES = tuple(n for n in specializations.SPECIAL_SIZES if n in SYMPY_SIZES
 # how a kc_dynamics argument or kc_model field is read, by the derivation's input table
 ARGUMENTS = {"omega_BN_B", "theta", "theta_dot", "F_B", "L_B", "u"}
 IDENT = re.compile(r"[A-Za-z_]\w*")
-
-
-def symbolic_kernel_module():
-    """derivation.symbolic_kernel, or None while the derivation does not provide it."""
-    root = "kanechain." if __package__.startswith("kanechain.") else ""
-    try:
-        return importlib.import_module(root + "derivation.symbolic_kernel")
-    except ModuleNotFoundError:
-        return None
 
 
 @dataclass(frozen=True)
@@ -114,15 +105,12 @@ def kernel(code, name: str, model=None, description: str = "") -> SympyKernel:
 
 
 def sympy_kernels() -> list[SympyKernel]:
-    mod = symbolic_kernel_module()
-    if mod is None:
-        return []
     out = []
     for n in SYMPY_SIZES:
-        out.append(kernel(mod.generate(n), f"sympy_n{n}", None,
+        out.append(kernel(symbolic_kernel.generate(n), f"sympy_n{n}", None,
                           f"SymPy Kane model, one chain of {n} bodies, parameters from the kc_model"))
     for n in PANEL_SIZES:
-        out.append(kernel(mod.generate(n), f"sympy_panel_n{n}", specializations.panel_model(n),
+        out.append(kernel(symbolic_kernel.generate(n), f"sympy_panel_n{n}", specializations.panel_model(n),
                           f"SymPy Kane model with the benchmark's numbers: paper's hub (Table 3) and {n} "
                           f"flexible-panel subpanel(s) (Table 7)"))
     return out

@@ -1,7 +1,7 @@
 """generated/ is exactly what `make derive` produces from templates/ now.
 
-The generator runs as `make derive` runs it (``python -m templates.render DIR``
-from the repository root) into a temporary folder, twice: the two runs must be
+The generator runs as `make derive` runs it (``python -m
+kanechain.templates.render DIR``) into a temporary folder, twice: the two runs must be
 byte-identical, and equal to the committed generated/ files.
 """
 
@@ -21,7 +21,7 @@ NOT_GENERATED = {"__init__.py"}
 
 
 def run_generator(outdir: Path) -> dict[str, bytes]:
-    subprocess.run([sys.executable, "-m", "templates.render", str(outdir)], cwd=ROOT, check=True,
+    subprocess.run([sys.executable, "-m", "kanechain.templates.render", str(outdir)], cwd=ROOT, check=True,
                    capture_output=True, text=True)
     return {p.name: p.read_bytes() for p in sorted(outdir.iterdir()) if p.is_file()}
 

@@ -14,6 +14,7 @@ import tomllib
 import numpy as np
 import pytest
 
+from kanechain.analysis.verify import drift
 from kanechain.scenario import loader
 from kanechain.scenario.controller import mrp_subtract
 
@@ -29,8 +30,12 @@ def rotation_angle(sigma_a, sigma_b) -> float:
     return 4.0 * math.atan(float(np.linalg.norm(mrp_subtract(sigma_a, sigma_b))))
 
 
-def relative_drift(x) -> float:
-    return paper.relative_drift(x)
+def relative_drift(traj, quantity: str) -> float:
+    """max_t |x(t) - x(0)| / |x(0)|, the verify command's drift (never the
+    absolute fallback: these quantities start far from zero)."""
+    d = drift(traj, quantity)
+    assert d.relative, quantity
+    return d.max
 
 
 # ---------------------------------------------------------------------------
@@ -110,8 +115,8 @@ def test_arm_step_sizes_agree_on_the_final_attitude(arm, arm_fine):
 
 def test_arm_orbit_is_untouched(arm):
     _, traj = arm
-    assert relative_drift(traj.E_orb) < 1e-8
-    assert relative_drift(traj.H_orb_N) < 1e-8
+    assert relative_drift(traj, "E_orb") < 1e-8
+    assert relative_drift(traj, "H_orb_N") < 1e-8
 
 
 # ---------------------------------------------------------------------------
@@ -156,8 +161,8 @@ def test_panel_hinge_angles_are_excited_then_decay(panel):
 
 def test_panel_orbit_is_untouched(panel):
     _, traj = panel
-    assert relative_drift(traj.E_orb) < 1e-8
-    assert relative_drift(traj.H_orb_N) < 1e-8
+    assert relative_drift(traj, "E_orb") < 1e-8
+    assert relative_drift(traj, "H_orb_N") < 1e-8
 
 
 def test_panel_with_other_subpanel_counts_behaves_alike():
@@ -168,7 +173,7 @@ def test_panel_with_other_subpanel_counts_behaves_alike():
         assert scenario.model.n_total == 2 * n
         traj, _ = paper.run(scenario)
         assert np.linalg.norm(traj.sigma_BR[-1]) < 1e-3
-        assert relative_drift(traj.E_orb) < 1e-8 and relative_drift(traj.H_orb_N) < 1e-8
+        assert relative_drift(traj, "E_orb") < 1e-8 and relative_drift(traj, "H_orb_N") < 1e-8
 
 
 # ---------------------------------------------------------------------------
@@ -190,7 +195,7 @@ def test_conservative_variants_conserve_all_four(which):
     assert s.nonconservative() == []
     traj, _ = paper.run(s)
     for key in ("E_orb", "H_orb_N", "E_rot", "H_rot_N"):
-        assert relative_drift(getattr(traj, key)) < 1e-12, key
+        assert relative_drift(traj, key) < 1e-12, key
 
 
 # ---------------------------------------------------------------------------

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..derivation.model import _chain_partials
-from ..derivation.reference import prv_dcm, tilde
+from ..derivation.model import chain_partials
+from ..derivation.reference import tilde
 from ..scenario import Scenario
 
 COARSE = 1.0     # |lambda| dt above this: drift visibly above round-off
@@ -45,14 +45,12 @@ def system_matrices(scenario: Scenario):
     off = model.offsets
     theta = np.array([b.hinge.theta for b in bodies])
     for k, chain in enumerate(model.chains):
-        th = theta[off[k]:off[k + 1]]
-        m, I, V, W = _chain_partials(chain, th)
-        r_Sc = _centers_of_mass(chain, th)
+        p = chain_partials(chain, theta[off[k]:off[k + 1]])
         for j in range(chain.n):
             Jv, Jw = np.zeros((3, n)), np.zeros((3, n))
-            Jv[:, off[k]:off[k + 1]] = V[j].T
-            Jw[:, off[k]:off[k + 1]] = W[j].T
-            add(m[j], r_Sc[j], I[j], Jv, Jw)
+            Jv[:, off[k]:off[k + 1]] = p.V[j].T
+            Jw[:, off[k]:off[k + 1]] = p.W[j].T
+            add(p.m[j], p.r_Sc[j], p.I[j], Jv, Jw)
     keep = list(range(6)) + [6 + i for i in free]
     M = M[np.ix_(keep, keep)]
     K = np.zeros_like(M); C = np.zeros_like(M)
@@ -60,18 +58,6 @@ def system_matrices(scenario: Scenario):
         K[row, row] = bodies[i].hinge.k
         C[row, row] = bodies[i].hinge.c
     return M, K, C
-
-
-def _centers_of_mass(chain, theta) -> np.ndarray:
-    """r_{Sc_j/B} of every body at the given angles (Eq. 17)."""
-    out = np.zeros((chain.n, 3))
-    dcm_BP, r_P = np.eye(3), np.zeros(3)
-    for j, b in enumerate(chain.bodies):
-        r_S = r_P + dcm_BP @ b.r_SP_P
-        dcm_BS = dcm_BP @ (prv_dcm(b.s_hat_S, theta[j]) @ b.dcm_S0P).T
-        out[j] = r_S + dcm_BS @ b.r_ScS_S
-        dcm_BP, r_P = dcm_BS, r_S
-    return out
 
 
 def fastest_rate(scenario: Scenario) -> float:
@@ -86,11 +72,17 @@ def fastest_rate(scenario: Scenario) -> float:
     if M.shape[0] > 6 and (np.any(K) or np.any(C)):
         # (the model checks guarantee M_eff is positive definite)
         M_eff = M[6:, 6:] - M[6:, :6] @ np.linalg.solve(M[:6, :6], M[:6, 6:])
-        n = M_eff.shape[0]
-        A = np.block([[np.zeros((n, n)), np.eye(n)],
-                      [-np.linalg.solve(M_eff, K[6:, 6:]), -np.linalg.solve(M_eff, C[6:, 6:])]])
-        rates.append(float(np.max(np.abs(np.linalg.eigvals(A)))))
+        rates.append(mode_rate(M_eff, K[6:, 6:], C[6:, 6:]))
     return max(rates)
+
+
+def mode_rate(M: np.ndarray, K: np.ndarray, C: np.ndarray) -> float:
+    """Largest |lambda| of M q'' + C q' + K q = 0: the eigenvalues of the
+    first-order system [[0, 1], [-M^-1 K, -M^-1 C]]."""
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
 def step_warning(scenario: Scenario) -> str | None:

@@ -14,7 +14,8 @@ from ..simulation.trajectory import Trajectory
 from .verify import drift
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the file backend, imported only when a figure is drawn."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -23,54 +24,60 @@ def _pyplot():
     return plt
 
 
-def _save(fig, path) -> None:
-    """Atomic like the trajectory: render to a temporary name, then rename."""
+def finish(fig, title: str, path) -> Path:
+    """Title, layout, and the file: written atomically like the trajectory
+    (rendered to a temporary name, then renamed)."""
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120)
+    pyplot().close(fig)
+    return Path(path)
 
 
 def _title(traj: Trajectory, what: str) -> str:
     return f"{traj.name}: {what}" if traj.name else what
 
 
-def conservation_figure(traj: Trajectory, path) -> None:
+def conservation_figure(traj: Trajectory, path, what: str = "conservation, change from t = 0") -> Path:
     """Four panels like the paper's Fig. B1: orbital angular momentum and
-    energy, rotational angular momentum and energy, relative to t = 0."""
-    plt = _pyplot()
+    energy, rotational angular momentum and energy, relative to t = 0 (or
+    absolute where the initial value is zero, see ``verify.drift``)."""
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-    panels = [("H_orb_N", "orbital angular momentum", axes[0, 0]),
-              ("E_orb", "orbital energy", axes[0, 1]),
-              ("H_rot_N", "rotational angular momentum about C", axes[1, 0]),
-              ("E_rot", "rotational energy (incl. springs)", axes[1, 1])]
+    panels = [("H_orb_N", "(a) orbital angular momentum $H_{orb}$", axes[0, 0]),
+              ("E_orb", "(b) orbital energy $E_{orb}$", axes[0, 1]),
+              ("H_rot_N", "(c) rotational angular momentum about C $H_{rot}$", axes[1, 0]),
+              ("E_rot", "(d) rotational energy $E_{rot}$ (kinetic + springs)", axes[1, 1])]
     for key, label, ax in panels:
         x = np.asarray(getattr(traj, key), float)
         d = drift(traj, key)
         scale = abs(d.initial) if d.relative else 1.0
-        unit = "" if d.relative else (" [N m s]" if key.startswith("H") else " [J]")
+        X = key[0]  # H or E
+        if d.relative:
+            ylabel = f"relative difference $({X} - {X}_0)/|{X}_0|$"
+        else:
+            ylabel = "difference " + ("[N m s]" if X == "H" else "[J]")
         if x.ndim == 2:
             for i, comp in enumerate("xyz"):
                 ax.plot(traj.t, (x[:, i] - x[0, i]) / scale, label=f"{comp} (N frame)")
             ax.legend(loc="best", fontsize=8)
         else:
             ax.plot(traj.t, (x - x[0]) / scale, color="C0")
-        kind = "relative difference" if d.relative else "difference"
         ax.set_title(label, fontsize=10)
-        ax.set_ylabel(f"{kind}{unit}")
+        ax.set_ylabel(ylabel)
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
         ax.grid(True, alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("time [s]")
-    lines = [_title(traj, "conservation, change from t = 0")]
+    lines = [_title(traj, what)]
     if traj.nonconservative:
         lines.append("not conservative: " + "; ".join(traj.nonconservative))
-    fig.suptitle("\n".join(w for line in lines for w in textwrap.wrap(line, 110)), fontsize=11)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
+    return finish(fig, "\n".join(w for line in lines for w in textwrap.wrap(line, 110)), path)
 
 
-def hinges_figure(traj: Trajectory, path) -> None:
-    plt = _pyplot()
+def hinges_figure(traj: Trajectory, path) -> Path:
+    plt = pyplot()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
     for i, name in enumerate(traj.dof_names):
         line, = a1.plot(traj.t, np.degrees(traj.theta[:, i]), label=str(name))
@@ -86,14 +93,11 @@ def hinges_figure(traj: Trajectory, path) -> None:
     if traj.n_total:
         a1.legend(loc="best", fontsize=8, ncol=2 if traj.n_total > 6 else 1)
     ref = " (dashed: references)" if traj.theta_ref is not None else ""
-    fig.suptitle(_title(traj, "hinge angles and rates" + ref), fontsize=11)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
+    return finish(fig, _title(traj, "hinge angles and rates" + ref), path)
 
 
-def hub_figure(traj: Trajectory, path) -> None:
-    plt = _pyplot()
+def hub_figure(traj: Trajectory, path) -> Path:
+    plt = pyplot()
     error = traj.sigma_BR is not None
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
     sig = traj.sigma_BR if error else traj.sigma_BN
@@ -106,18 +110,12 @@ def hub_figure(traj: Trajectory, path) -> None:
     for ax in (a1, a2):
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    fig.suptitle(_title(traj, "hub attitude error and rate" if error else "hub attitude and rate"),
-                 fontsize=11)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
+    return finish(fig, _title(traj, "hub attitude error and rate" if error else "hub attitude and rate"),
+                  path)
 
 
 def all_figures(traj: Trajectory, folder) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    out = [folder / "hinges.png", folder / "hub.png", folder / "conservation.png"]
-    hinges_figure(traj, out[0])
-    hub_figure(traj, out[1])
-    conservation_figure(traj, out[2])
-    return out
+    return [hinges_figure(traj, folder / "hinges.png"), hub_figure(traj, folder / "hub.png"),
+            conservation_figure(traj, folder / "conservation.png")]
