@@ -48,6 +48,7 @@ $(VENV)/.bench-installed: $(VENV)/.installed
 bench: $(VENV)/.bench-installed
 	$(VPY) -m benchmarks.bench_kernels
 	$(VPY) -m benchmarks.basilisk_step
+	$(VPY) -m benchmarks.actuator_step
 	$(VPY) -m benchmarks.report
 
 # both paper scenarios (Sec. VI): runs, summaries, figures in out/scenarios

@@ -62,10 +62,7 @@ def basilisk_ns_per_step(n: int, dt: float, duration: float, repeats: int) -> li
 
 
 def kanechain_ns_per_step(n: int, dt: float, duration: float, repeats: int) -> list[float]:
-    """The same measurement through kanechain's compiled loop: build and start
-    (not timed), then ``advance`` piece by piece.  A row is recorded once per
-    piece only, like Basilisk's run without recorders."""
-    from kanechain.simulation.integrate import build, initial_state
+    """The same measurement through kanechain's compiled loop."""
     from kanechain.scenario import HubState as KcHubState, Scenario, Simulation
 
     steps = int(round(duration / dt))
@@ -73,6 +70,19 @@ def kanechain_ns_per_step(n: int, dt: float, duration: float, repeats: int) -> l
     scenario = Scenario(model=panel_model(n),
                         simulation=Simulation(duration=steps * dt, dt=dt, output_dt=piece * dt),
                         hub_state=KcHubState(omega_BN_B=HUB_OMEGA), name=f"panel {n}")
+    return loop_ns_per_step(scenario, repeats)
+
+
+def loop_ns_per_step(scenario, repeats: int) -> list[float]:
+    """ns per step of each timed piece of each run of a scenario through
+    kanechain's compiled loop: build and start (not timed), then ``advance``
+    one output interval at a time.  A row is recorded once per piece only,
+    like Basilisk's run without recorders."""
+    from kanechain.simulation.integrate import build, initial_state
+
+    sim = scenario.simulation
+    steps = int(round(sim.duration / sim.dt))
+    piece = sim.output_stride
     samples = []
     for _ in range(repeats):
         sm = build(scenario)

@@ -135,12 +135,65 @@ class Hub:
         check_inertia(self.I_Bc_B, f"{where}.I_Bc_B", definite=True)
 
 
+# Motor limits that are off unless > 0, and friction torques that must be >= 0
+ACTUATOR_POSITIVE = ("u_max", "Omega_max", "P_max", "beta_static")
+ACTUATOR_NONNEGATIVE = ("u_min", "f_coulomb", "f_static")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Actuator:
+    """The motor limits and the friction (besides the damper ``c``) of a
+    hinge, with the semantics of Basilisk's reactionWheelStateEffector
+    (docs/components.md, "Motor limits and friction"); ``None`` is off.
+    The runtime applies the limits to the motor command once per step, from
+    the rate at the start of the step, and evaluates the friction at every
+    integrator stage."""
+
+    u_max: float | None = None        # N m, clamp of the command
+    u_min: float | None = None        # N m, deadband
+    Omega_max: float | None = None    # rad/s, no torque that speeds the hinge past it
+    P_max: float | None = None        # W, |u Omega| limit
+    f_coulomb: float | None = None    # N m
+    f_static: float | None = None     # N m, Stribeck breakaway torque (with beta_static)
+    beta_static: float | None = None  # rad/s, Stribeck speed scale (with f_static)
+
+    def checked(self, where: str, prefix: str = "") -> "Actuator":
+        """These parameters as floats, or the ModelError naming
+        ``where.<prefix><field>`` (a file's key)."""
+        kw = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            key = f"{where}.{prefix}{f.name}"
+            if value is None:
+                kw[f.name] = None
+                continue
+            x = _scalar(value, key)
+            if f.name in ACTUATOR_POSITIVE and not x > 0.0:
+                raise ModelError(key, f"must be > 0, got {x} (leave it out for no limit)")
+            if f.name in ACTUATOR_NONNEGATIVE and not x >= 0.0:
+                raise ModelError(key, f"must be >= 0, got {x}")
+            kw[f.name] = x
+        if (kw["f_static"] is None) != (kw["beta_static"] is None):
+            given, missing = (("f_static", "beta_static") if kw["beta_static"] is None
+                              else ("beta_static", "f_static"))
+            raise ModelError(f"{where}.{prefix}{missing}",
+                             f"the Stribeck friction needs both f_static and beta_static "
+                             f"({prefix}{given} is given)")
+        return Actuator(**kw)
+
+    @property
+    def friction(self) -> bool:
+        return bool(self.f_coulomb) or self.beta_static is not None
+
+
 @dataclass(frozen=True, kw_only=True)
 class Hinge:
     """The hinge that carries a body: its initial state and torque inputs,
     ``u = u_motor - k (theta - theta_ref) - c (theta_dot - theta_dot_ref)``
-    (spec, "Hinge torque"); a locked hinge stays at ``theta``.  Component
-    parts that carry a hinge (``components.Wheel`` etc.) extend it."""
+    (spec, "Hinge torque"), the motor command going through ``actuator``'s
+    limits and its friction added when given; a locked hinge stays at
+    ``theta``.  Component parts that carry a hinge (``components.Wheel``
+    etc.) extend it."""
 
     theta: float = 0.0
     theta_dot: float = 0.0
@@ -150,6 +203,7 @@ class Hinge:
     theta_ref: float = 0.0
     theta_dot_ref: float = 0.0
     locked: bool = False
+    actuator: Actuator | None = None
 
     def checked(self, where: str) -> "Hinge":
         """These inputs as a plain Hinge of floats, or the ModelError naming
@@ -162,11 +216,16 @@ class Hinge:
         for name in ("k", "c"):
             if kw[name] < 0.0:
                 raise ModelError(f"{where}.{name}", f"must be >= 0, got {kw[name]}")
-        return Hinge(**kw, locked=self.locked)
+        actuator = self.actuator
+        if actuator is not None:
+            if not isinstance(actuator, Actuator):
+                raise ModelError(f"{where}.actuator", f"expected an Actuator, got {actuator!r}")
+            actuator = actuator.checked(where)
+        return Hinge(**kw, locked=self.locked, actuator=actuator)
 
 
 HINGE_FIELDS = tuple(f.name for f in fields(Hinge))
-HINGE_NUMBERS = tuple(name for name in HINGE_FIELDS if name != "locked")
+HINGE_NUMBERS = tuple(name for name in HINGE_FIELDS if name not in ("locked", "actuator"))
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ from typing import Sequence
 import numpy as np
 
 from .derivation.model import (
+    Actuator,
     Body,
     Chain,
     Hinge,
@@ -97,7 +98,8 @@ class Wheel(Hinge):
     frame's w2 (Basilisk's U_s = mass * com_offset), dynamic imbalance as the
     product of inertia J_13 = ``product_of_inertia`` (Basilisk's U_d).
     ``theta_dot`` is the wheel speed relative to its carrier (Omega),
-    ``u_motor`` the motor torque, ``c`` an optional viscous friction."""
+    ``u_motor`` the motor torque, ``c`` an optional viscous friction,
+    ``actuator`` the motor's limits and Coulomb/Stribeck friction."""
 
     mass: float
     J_s: float

@@ -113,7 +113,7 @@ def test_compiled_loop_evaluates_the_same_profiles():
     x = initial_state(sc, sm.mass_props)
     segs = sc.reference_segments()
     for t in np.linspace(-0.1, 2.0, 97):
-        _, _, ref = sm.record(t, x)
+        _, _, ref, _ = sm.record(t, x)
         for i in range(3):
             th, thd = evaluate(segs[i], t)
             assert ref[i] == pytest.approx(th, rel=1e-15, abs=1e-15)

@@ -1,6 +1,7 @@
 """Figures of a trajectory (matplotlib, imported only by ``plot`` and
 ``verify --plot``): hinge angles and rates (like the paper's Figs. 9, 12),
-hub attitude and rate (Figs. 10, 13) and conservation (Fig. B1)."""
+hub attitude and rate (Figs. 10, 13), conservation (Fig. B1) and the motor
+torques commanded against applied (wheels with limits)."""
 
 from __future__ import annotations
 
@@ -114,8 +115,38 @@ def hub_figure(traj: Trajectory, path) -> Path:
                   path)
 
 
+def motor_dofs(traj: Trajectory) -> list[int]:
+    """The DOFs with a motor: a nonzero command or applied torque at some row."""
+    if traj.u_applied is None:
+        return []
+    cmd = traj.u_command if traj.u_command is not None else traj.u_applied
+    return [i for i in range(traj.n_total) if np.any(cmd[:, i]) or np.any(traj.u_applied[:, i])]
+
+
+def motor_torques_figure(traj: Trajectory, path) -> Path:
+    """One panel per motorized DOF: the command (dashed) and the torque the
+    motor applies after its limits (solid), held from each row to the next."""
+    plt = pyplot()
+    dofs = motor_dofs(traj)
+    fig, axes = plt.subplots(len(dofs), 1, figsize=(10, 2.2 + 1.8 * len(dofs)), sharex=True,
+                             squeeze=False)
+    for ax, i in zip(axes[:, 0], dofs):
+        if traj.u_command is not None:
+            ax.step(traj.t, traj.u_command[:, i], "--", where="post", color="0.5", lw=1.0,
+                    label="commanded")
+        ax.step(traj.t, traj.u_applied[:, i], where="post", color="C0", label="applied")
+        ax.set_ylabel(f"{traj.dof_names[i]}\ntorque [N m]", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    return finish(fig, _title(traj, "motor torque, commanded and applied (after limits)"), path)
+
+
 def all_figures(traj: Trajectory, folder) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    return [hinges_figure(traj, folder / "hinges.png"), hub_figure(traj, folder / "hub.png"),
-            conservation_figure(traj, folder / "conservation.png")]
+    out = [hinges_figure(traj, folder / "hinges.png"), hub_figure(traj, folder / "hub.png"),
+           conservation_figure(traj, folder / "conservation.png")]
+    if motor_dofs(traj):
+        out.append(motor_torques_figure(traj, folder / "motors.png"))
+    return out

@@ -239,6 +239,8 @@ class Scenario:
             why.append("damping (c > 0)")
         if any(b.hinge.u_motor != 0.0 for _, b in free):
             why.append("motor torque (u_motor)")
+        if any(b.hinge.actuator is not None and b.hinge.actuator.friction for _, b in free):
+            why.append("friction (f_coulomb, f_static)")
         moving = [n for n, b in free
                   if b.hinge.theta_dot_ref != 0.0 or (n in self.profiles and self.profiles[n].moving())]
         if moving:
@@ -260,6 +262,7 @@ QUANTITIES = ("E_orb", "H_orb_N", "E_rot", "H_rot_N")
 _AFFECTS = {
     "damping": ("E_rot",),
     "motor torque": ("E_rot",),
+    "friction": ("E_rot",),
     "moving references": ("E_rot",),
     "external torque": ("E_rot", "H_rot_N"),
     "attitude controller": ("E_rot", "H_rot_N"),

@@ -14,15 +14,24 @@ from __future__ import annotations
 
 from ..components import (EYE3, ZERO3, ZERO33, Axis, Gimbal, Link, Panel, Wheel, dual_hinged_panel,
                           flexible_panel, hinged_panel, reaction_wheel, robotic_arm, vscmg)
-from ..derivation.model import ModelError
+from ..derivation.model import Actuator, ModelError
 from .tables import dof_name, number_or_list, read_hinge, subtable, subtables
 
 
-def _read_wheel(t, profiles: dict, dof: str) -> Wheel:
+def _read_actuator(t, prefix: str = "") -> Actuator | None:
+    """The motor-limit and friction keys ``<prefix>u_max`` etc. of table t
+    (docs/components.md, "Motor limits and friction"); None when it has none."""
+    kw = {name: t.number(prefix + name, None) for name in Actuator.__dataclass_fields__}
+    if all(v is None for v in kw.values()):
+        return None
+    return Actuator(**kw).checked(t.where, prefix)
+
+
+def _read_wheel(t, profiles: dict, dof: str, actuator: Actuator | None = None) -> Wheel:
     kw = dict(mass=t.number("mass"), J_s=t.number("J_s"), J_t=t.number("J_t"),
               com_offset=t.number("com_offset", 0.0),
               product_of_inertia=t.number("product_of_inertia", 0.0))
-    return Wheel(**kw, **read_hinge(t, profiles, dof))
+    return Wheel(**kw, **read_hinge(t, profiles, dof), actuator=actuator)
 
 
 def _read_panel(t, profiles: dict, dof: str) -> Panel:
@@ -32,7 +41,7 @@ def _read_panel(t, profiles: dict, dof: str) -> Panel:
 
 def _file_reaction_wheel(t):
     profiles: dict = {}
-    wheel = _read_wheel(t, profiles, dof_name(t, 1))
+    wheel = _read_wheel(t, profiles, dof_name(t, 1), _read_actuator(t))
     chain = reaction_wheel(t.where, wheel=wheel, spin_axis_B=t.vector("spin_axis_B"),
                            r_WB_B=t.vector("r_WB_B", ZERO3),
                            transverse_axis_B=t.vector("transverse_axis_B", None))
@@ -66,10 +75,11 @@ def _file_vscmg(t):
     profiles: dict = {}
     g = subtable(t, "gimbal")
     gimbal = Gimbal(mass=g.number("mass", 0.0), I_Sc_S=g.matrix("I_Sc_S", ZERO33),
-                    r_ScS_S=g.vector("r_ScS_S", ZERO3), **read_hinge(g, profiles, dof_name(t, 1)))
+                    r_ScS_S=g.vector("r_ScS_S", ZERO3), **read_hinge(g, profiles, dof_name(t, 1)),
+                    actuator=_read_actuator(t, "gimbal_"))
     g.finish()
     wt = subtable(t, "wheel")
-    wheel = _read_wheel(wt, profiles, dof_name(t, 2))
+    wheel = _read_wheel(wt, profiles, dof_name(t, 2), _read_actuator(t, "wheel_"))
     r_WG_G = wt.vector("r_WG_G", ZERO3)
     wt.finish()
     chain = vscmg(t.where, gimbal=gimbal, wheel=wheel, r_GB_B=t.vector("r_GB_B"),

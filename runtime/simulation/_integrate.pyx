@@ -23,6 +23,8 @@ cdef extern from "integrator.h" nogil:
         void (*mass_props)(const kc_model *, const double *, double *, double *, double *) noexcept nogil
         int (*dynamics)(const kc_model *, double *, const double *, const double *, const double *,
                         double *, double *, double *) noexcept nogil
+    ctypedef struct kc_actuator:
+        double u_max, u_min, P_max, Omega_max, f_coulomb, f_static, beta_static
     ctypedef struct kc_hinges:
         const double *k
         const double *c
@@ -31,6 +33,7 @@ cdef extern from "integrator.h" nogil:
         const int *seg_start
         const double *seg_t0
         const double *seg_coef
+        const kc_actuator *act
     ctypedef struct kc_sim:
         const kc_api *api
         const kc_model *model
@@ -54,6 +57,8 @@ cdef extern from "integrator.h" nogil:
         double *out_x
         double *out_aux
         double *out_ref
+        double *out_motor
+        int *stribeck
         double *scratch
         double *ws
         double *u
@@ -68,10 +73,13 @@ cdef extern from "integrator.h" nogil:
     int kc_sim_start(kc_sim *s, const double *x0)
     int kc_sim_advance(kc_sim *s, long max_steps)
     int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot)
-    void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref)
+    void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref,
+                       double *motor)
     void kc_sim_init(kc_sim *s)
 
 AUX_N = KC_AUX_N
+# the fields of kc_actuator (actuators.h), in order: one row of ``act`` per DOF
+ACTUATOR_FIELDS = ("u_max", "u_min", "P_max", "Omega_max", "f_coulomb", "f_static", "beta_static")
 DONE, MORE = KC_DONE, KC_MORE
 ERRORS = {
     KC_ERR_FACTOR: "a mass matrix could not be factored (singular configuration)",
@@ -91,12 +99,13 @@ def _arr(a, dtype):
 cdef class Simulator:
     cdef kc_sim s
     cdef object _keep
-    cdef public object out_t, out_x, out_aux, out_ref
+    cdef public object out_t, out_x, out_aux, out_ref, out_motor
     cdef double[::1] _scratch
+    cdef int[::1] _stribeck
     cdef public int nx, n_total
 
     def __cinit__(self, kernel, capsule, *, k, c, u_motor, rate_bias, seg_start, seg_t0,
-                  seg_coef, double mu, L_B, F_N, int controller, double K, double P, sigma_RN,
+                  seg_coef, act, double mu, L_B, F_N, int controller, double K, double P, sigma_RN,
                   double ctrl_period, int method, double dt, double duration, long n_steps,
                   double last_h, long out_stride, long ctrl_stride, double rtol, double atol,
                   t_out):
@@ -114,6 +123,11 @@ cdef class Simulator:
         for name in ("k", "c", "u_motor", "rate_bias"):
             if arrays[name].size < max(n, 1):
                 raise ValueError(f"{name}: expected {n} entries")
+        if act is not None:
+            act = np.ascontiguousarray(act, dtype=float)
+            if act.shape != (n, len(ACTUATOR_FIELDS)):
+                raise ValueError(f"act: expected shape ({n}, {len(ACTUATOR_FIELDS)})")
+            arrays["act"] = _arr(act, float)
         self._keep = (kernel, capsule, arrays)
         cdef double[::1] k_ = arrays["k"], c_ = arrays["c"], um = arrays["u_motor"]
         cdef double[::1] rb = arrays["rate_bias"], st0 = arrays["seg_t0"]
@@ -126,6 +140,14 @@ cdef class Simulator:
         self.s.hinges.seg_start = &ss[0]
         self.s.hinges.seg_t0 = &st0[0]
         self.s.hinges.seg_coef = &sc[0]
+        cdef double[:, ::1] ac
+        if act is not None and n > 0:
+            ac = arrays["act"]
+            self.s.hinges.act = <const kc_actuator *> &ac[0, 0]
+        else:
+            self.s.hinges.act = NULL
+        self._stribeck = np.zeros(max(n, 1), dtype=np.intc)
+        self.s.stribeck = &self._stribeck[0]
         self.s.mu = mu
         for i in range(3):
             self.s.L_B[i] = L_B[i]
@@ -151,12 +173,15 @@ cdef class Simulator:
         self.out_x = np.zeros((max(K_rows, 1), self.nx))
         self.out_aux = np.zeros((max(K_rows, 1), KC_AUX_N))
         self.out_ref = np.zeros((max(K_rows, 1), max(2 * n, 1)))
+        self.out_motor = np.zeros((max(K_rows, 1), max(2 * n, 1)))
         cdef double[::1] ot = self.out_t
         cdef double[:, ::1] ox = self.out_x, oa = self.out_aux, orf = self.out_ref
+        cdef double[:, ::1] om = self.out_motor
         self.s.out_t = &ot[0]
         self.s.out_x = &ox[0, 0]
         self.s.out_aux = &oa[0, 0]
         self.s.out_ref = &orf[0, 0]
+        self.s.out_motor = &om[0, 0]
         self._scratch = np.zeros(kc_sim_scratch_doubles(self.s.model, api.workspace_doubles(self.s.model)))
         self.s.scratch = &self._scratch[0]
         kc_sim_init(&self.s)
@@ -187,14 +212,15 @@ cdef class Simulator:
         return out
 
     def record(self, double t, x):
-        """(state row, aux row, reference row) of the trajectory at (t, x)."""
+        """(state row, aux row, reference row, motor row) of the trajectory at (t, x)."""
         cdef double[::1] xv = np.array(x, dtype=float)
         row = np.zeros(self.nx)
         aux = np.zeros(KC_AUX_N)
         ref = np.zeros(max(2 * self.n_total, 1))
-        cdef double[::1] r = row, a = aux, f = ref
-        kc_sim_record(&self.s, t, &xv[0], &r[0], &a[0], &f[0])
-        return row, aux, ref[:2 * self.n_total]
+        motor = np.zeros(max(2 * self.n_total, 1))
+        cdef double[::1] r = row, a = aux, f = ref, mo = motor
+        kc_sim_record(&self.s, t, &xv[0], &r[0], &a[0], &f[0], &mo[0])
+        return row, aux, ref[:2 * self.n_total], motor[:2 * self.n_total]
 
     def mass_props(self, omega, theta, theta_dot):
         """(m_sc, r_C/B, inertial velocity of C relative to B), B components."""

@@ -19,7 +19,7 @@ from ..generated._kernels import Kernel, api_capsule
 from ..scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
 from ..scenario.orbit import Orbit
 from ..scenario.profiles import pack
-from ._integrate import DONE, ERRORS, MORE, Simulator
+from ._integrate import ACTUATOR_FIELDS, DONE, ERRORS, MORE, Simulator
 from .trajectory import Trajectory
 
 RK4, DOPRI5 = 0, 1
@@ -69,6 +69,15 @@ def initial_state(scenario: Scenario, mass_props) -> np.ndarray:
     return np.concatenate([r, v, hs.sigma_BN, hs.omega_BN_B, theta, theta_dot])
 
 
+def actuator_rows(bodies) -> np.ndarray | None:
+    """One row of the loop's kc_actuator per DOF (0: off), or None when no
+    hinge has motor limits or friction."""
+    if all(b.hinge.actuator is None for b in bodies):
+        return None
+    return np.array([[0.0 if b.hinge.actuator is None or getattr(b.hinge.actuator, f) is None
+                      else getattr(b.hinge.actuator, f) for f in ACTUATOR_FIELDS] for b in bodies])
+
+
 def build(scenario: Scenario, solver: str = "recursive"):
     """The compiled loop's Simulator for this scenario (not yet started)."""
     sim = scenario.simulation
@@ -85,7 +94,7 @@ def build(scenario: Scenario, solver: str = "recursive"):
         kernel, api_capsule(),
         k=[b.hinge.k for b in bodies], c=[b.hinge.c for b in bodies],
         u_motor=[b.hinge.u_motor for b in bodies], rate_bias=[b.hinge.theta_dot_ref for b in bodies],
-        seg_start=seg_start, seg_t0=seg_t0, seg_coef=seg_coef,
+        seg_start=seg_start, seg_t0=seg_t0, seg_coef=seg_coef, act=actuator_rows(bodies),
         mu=scenario.gravity.mu if scenario.gravity else 0.0,
         L_B=scenario.loads.L_B, F_N=scenario.loads.F_N,
         controller=1 if ctrl else 0, K=K, P=P,
@@ -128,7 +137,7 @@ def run(scenario: Scenario, progress=None, solver: str = "recursive") -> Traject
 def _trajectory(scenario: Scenario, sm, wall: float) -> Trajectory:
     K = sm.rows
     n = scenario.model.n_total
-    x, aux, ref = sm.out_x[:K], sm.out_aux[:K], sm.out_ref[:K]
+    x, aux, ref, motor = sm.out_x[:K], sm.out_aux[:K], sm.out_ref[:K], sm.out_motor[:K]
     col = lambda key: np.ascontiguousarray(aux[:, AUX[key]])  # noqa: E731
     ctrl = scenario.controller
     return Trajectory(
@@ -142,6 +151,7 @@ def _trajectory(scenario: Scenario, sm, wall: float) -> Trajectory:
         mu=scenario.gravity.mu if scenario.gravity else 0.0,
         nonconservative=tuple(scenario.nonconservative()),
         theta_ref=np.ascontiguousarray(ref[:, :n]), theta_dot_ref=np.ascontiguousarray(ref[:, n:2 * n]),
+        u_command=np.ascontiguousarray(motor[:, :n]), u_applied=np.ascontiguousarray(motor[:, n:2 * n]),
         L_ctrl_B=col("L_ctrl_B"), sigma_BR=col("sigma_BR") if ctrl else None,
         steps=int(sm.steps), rejected=int(sm.rejected), wall_time=wall)
 

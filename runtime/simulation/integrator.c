@@ -14,7 +14,8 @@
 int kc_sim_nx(const kc_sim *s) { return 12 + 2 * s->model->n_total; }
 
 /* scratch: kernel workspace, hinge torques, state, stage state, 7 stage
- * derivatives, the new state; carved once by kc_sim_init */
+ * derivatives, the new state, held motor torques, rates at the step's start,
+ * a stage's motor torques, the previous held torques; carved once by kc_sim_init */
 void kc_sim_init(kc_sim *s) {
     size_t nx = (size_t)kc_sim_nx(s);
     double *p = s->scratch;
@@ -28,11 +29,19 @@ void kc_sim_init(kc_sim *s) {
     p += nx;
     for (int i = 0; i < 7; ++i, p += nx) s->k[i] = p;
     s->xnew = p;
+    p += nx;
+    s->u_held = p;
+    p += s->model->n_total;
+    s->rate_before = p;
+    p += s->model->n_total;
+    s->u_stage = p;
+    p += s->model->n_total;
+    s->u_prev = p;
 }
 
 size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles) {
     size_t nx = 12 + 2 * (size_t)m->n_total;
-    return ws_doubles + (size_t)m->n_total + 10 * nx;
+    return ws_doubles + 5 * (size_t)m->n_total + 10 * nx;
 }
 
 /* ---- small 3-vector algebra ------------------------------------------- */
@@ -118,13 +127,52 @@ void kc_reference(const kc_hinges *h, int i, double t, double *theta_ref, double
     *theta_dot_ref = dp + h->rate_bias[i];
 }
 
-/* u_i = u_motor_i - k_i (theta_i - theta_ref_i(t)) - c_i (theta_dot_i - theta_dot_ref_i(t)) */
-static void hinge_torques(const kc_sim *s, double t, const double *theta, const double *theta_dot, double *u) {
+/* The motor commands at time t, before their limits. */
+static void motor_commands(const kc_sim *s, double t, double *cmd) {
+    (void)t;
+    memcpy(cmd, s->hinges.u_motor, sizeof(double) * (size_t)s->model->n_total);
+}
+
+/* DOF i's command goes through limits: it is sampled once per step */
+static int limited(const kc_sim *s, int i) {
+    return s->hinges.act && kc_has_limits(&s->hinges.act[i]);
+}
+
+/* The applied motor torques u of the commands cmd at the given rates: the
+ * limited DOFs' commands through their limits, the others' as they are. */
+static void limit_motor_torques(const kc_sim *s, const double *cmd, const double *rate, double *u) {
+    for (int i = 0; i < s->model->n_total; ++i)
+        u[i] = limited(s, i) ? kc_limit_motor(&s->hinges.act[i], cmd[i], rate[i]) : cmd[i];
+}
+
+/* Once per step, at its start: the applied motor torques, held over the
+ * step (a zero-order hold, as Basilisk applies its wheel commands), and the
+ * rates the friction law compares a stage's rate with. */
+static void hold_motor_torques(kc_sim *s, double t, const double *x) {
+    const int n = s->model->n_total;
+    const double *theta_dot = x + X_THETA + n;
+    motor_commands(s, t, s->u_stage);
+    limit_motor_torques(s, s->u_stage, theta_dot, s->u_held);
+    memcpy(s->rate_before, theta_dot, sizeof(double) * (size_t)n);
+}
+
+/* The motor torques at a stage at t: held for the limited DOFs, the command at t for the others. */
+static void stage_motor_torques(kc_sim *s, double t, double *u) {
+    motor_commands(s, t, u);
+    for (int i = 0; i < s->model->n_total; ++i)
+        if (limited(s, i)) u[i] = s->u_held[i];
+}
+
+/* u_i = motor_i - k_i (theta_i - theta_ref_i(t)) - c_i (theta_dot_i - theta_dot_ref_i(t)) + friction_i(theta_dot_i) */
+static void hinge_torques(kc_sim *s, double t, const double *motor, const double *theta,
+                          const double *theta_dot, double *u) {
     const kc_hinges *h = &s->hinges;
     for (int i = 0; i < s->model->n_total; ++i) {
         double r, rd;
         kc_reference(h, i, t, &r, &rd);
-        u[i] = h->u_motor[i] - h->k[i] * (theta[i] - r) - h->c[i] * (theta_dot[i] - rd);
+        u[i] = motor[i] - h->k[i] * (theta[i] - r) - h->c[i] * (theta_dot[i] - rd);
+        if (h->act && kc_has_friction(&h->act[i]))
+            u[i] += kc_friction(&h->act[i], theta_dot[i], s->rate_before[i], &s->stribeck[i]);
     }
 }
 
@@ -145,7 +193,8 @@ static int derivative(kc_sim *s, double t, const double *x, double *xdot) {
     double BN[9], F_B[3], L_B[3], g_N[3] = {0.0, 0.0, 0.0};
     double rddot_B[3], rddot_N[3];
 
-    hinge_torques(s, t, theta, theta_dot, u);
+    stage_motor_torques(s, t, s->u_stage);
+    hinge_torques(s, t, s->u_stage, theta, theta_dot, u);
     s->api->kinematics(m, ws, omega, theta, theta_dot);
     mrp_to_dcm(sigma, BN);
     mat_vec(BN, s->F_N, F_B);
@@ -183,7 +232,8 @@ int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot) {
 
 /* ---- recorded quantities ------------------------------------------------- */
 
-void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref) {
+void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref,
+                   double *motor) {
     const kc_model *m = s->model;
     const int n = m->n_total;
     const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
@@ -230,14 +280,18 @@ void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *
     memcpy(aux + KC_AUX_L_CTRL, Lc, sizeof Lc);
     memcpy(aux + KC_AUX_SIGMA_BR, sBR, sizeof sBR);
     aux[KC_AUX_M_SC] = m_sc;
+    /* the command and the torque applied over the step that starts here */
+    motor_commands(s, t, motor);
+    limit_motor_torques(s, motor, theta_dot, motor + n);
 }
 
 static void record_row(kc_sim *s) {
     long k = s->next_row;
     int nx = kc_sim_nx(s);
     s->out_t[k] = s->t;
+    size_t n2 = (size_t)k * 2 * s->model->n_total;
     kc_sim_record(s, s->t, s->x, s->out_x + (size_t)k * nx, s->out_aux + (size_t)k * KC_AUX_N,
-                  s->out_ref + (size_t)k * 2 * s->model->n_total);
+                  s->out_ref + n2, s->out_motor + n2);
     s->next_row = k + 1;
 }
 
@@ -285,6 +339,7 @@ static int advance_rk4(kc_sim *s, long max_steps) {
         /* time from the step count, not accumulated, so rows sit on the grid */
         double t = (double)j * s->dt;
         double h = (j == s->n_steps - 1) ? s->last_h : s->dt;
+        if (s->hinges.act) hold_motor_torques(s, t, x);
         int rc = rk4_step(s, t, h, x, xnew);
         if (rc) { s->failed_t = t; return rc; }
         if (!all_finite(xnew, nx)) { s->failed_t = t; return KC_ERR_NONFINITE; }
@@ -318,6 +373,11 @@ static const double DP_E[7] = {71.0 / 57600, 0.0, -71.0 / 16695, 71.0 / 1920, -1
 static int dopri5_step(kc_sim *s, double t, double h, double *err) {
     int nx = kc_sim_nx(s), rc;
     double *x = s->x, *xt = s->xtmp, *xnew = s->xnew;
+    if (s->hinges.act) { /* a held torque that changes at this step makes the FSAL derivative stale */
+        memcpy(s->u_prev, s->u_held, sizeof(double) * (size_t)s->model->n_total);
+        hold_motor_torques(s, t, x);
+        if (memcmp(s->u_prev, s->u_held, sizeof(double) * (size_t)s->model->n_total)) s->k1_valid = 0;
+    }
     if (!s->k1_valid) {
         if ((rc = derivative(s, t, x, s->k[0]))) return rc;
         s->k1_valid = 1;
@@ -400,6 +460,8 @@ int kc_sim_start(kc_sim *s, const double *x0) {
     s->k1_valid = 0;
     s->failed_t = 0.0;
     s->L_hold[0] = s->L_hold[1] = s->L_hold[2] = 0.0;
+    for (int i = 0; i < s->model->n_total; ++i) s->stribeck[i] = 0;
+    hold_motor_torques(s, 0.0, s->x);
     sample_controller(s);
     s->next_sample = s->ctrl_period > 0.0 ? s->ctrl_period : 0.0;
     if (!all_finite(s->x, nx)) return KC_ERR_NONFINITE;

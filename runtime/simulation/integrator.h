@@ -3,8 +3,10 @@
  * Integrates x = [r_BN_N, v_BN_N, sigma_BN, omega_BN_B, theta, theta_dot]
  * with classic RK4 (fixed step) or Dormand-Prince 5(4) (adaptive), calling
  * the generated kernel through its kc_api table (generated/kanechain_kernel.h).
- * At every stage: hinge torques from the spring-damper and the reference
- * profiles at the stage time, the hub controller torque, gravity at the
+ * Once per step: each hinge's motor command through its limits (actuators.h),
+ * from the rates at the start of the step, held over the step.
+ * At every stage: hinge torques from the held motor torques, the
+ * spring-damper and the reference profiles at the stage time and friction, the hub controller torque, gravity at the
  * system center of mass C, the external force rotated into B; then the
  * kernel's accelerations.  MRPs switch to the shadow set after each full step.
  * At the recorded times it writes the state and the conserved quantities.
@@ -13,6 +15,7 @@
 #define KANECHAIN_INTEGRATOR_H
 
 #include <stddef.h>
+#include "actuators.h"
 #include "kanechain_kernel.h"
 
 #define KC_RK4 0
@@ -45,6 +48,7 @@ typedef struct kc_hinges {
     const int *seg_start;           /* n_total + 1: DOF i owns segments seg_start[i] .. seg_start[i+1]-1 */
     const double *seg_t0;           /* start time of each segment */
     const double *seg_coef;         /* KC_PROFILE_COEFS per segment, increasing powers */
+    const kc_actuator *act;         /* n_total motor limits and friction, or NULL: none */
 } kc_hinges;
 
 typedef struct kc_sim {
@@ -75,12 +79,16 @@ typedef struct kc_sim {
     double *out_x;                  /* n_out x nx */
     double *out_aux;                /* n_out x KC_AUX_N */
     double *out_ref;                /* n_out x 2 n_total: theta_ref, then theta_dot_ref */
+    double *out_motor;              /* n_out x 2 n_total: motor command, then applied motor torque */
+    int *stribeck;                  /* n_total Stribeck flags of the friction law (actuators.h) */
 
     /* scratch (owned by the caller, kc_sim_scratch_doubles long) */
     double *scratch;
 
     /* pieces of scratch, set by kc_sim_init */
     double *ws, *u, *x, *xtmp, *k[7], *xnew;
+    double *u_held, *rate_before;   /* n_total: applied motor torque and rate at the step's start */
+    double *u_stage, *u_prev;       /* n_total: a stage's motor torques; dopri5: the last step's u_held */
 
     /* progress (set by kc_sim_start, advanced by kc_sim_advance) */
     double t;
@@ -106,7 +114,8 @@ int kc_sim_advance(kc_sim *s, long max_steps);
  * for tests of the stage computation */
 int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot);
 /* the recorded quantities at (t, x) */
-void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref);
+void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref,
+                   double *motor);
 /* reference theta_ref, theta_dot_ref of DOF i at time t */
 void kc_reference(const kc_hinges *h, int i, double t, double *theta_ref, double *theta_dot_ref);
 

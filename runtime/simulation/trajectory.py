@@ -45,6 +45,8 @@ class Trajectory:
     nonconservative: tuple = ()
     theta_ref: np.ndarray | None = None
     theta_dot_ref: np.ndarray | None = None
+    u_command: np.ndarray | None = None   # (K, n_total) motor command before its limits
+    u_applied: np.ndarray | None = None   # (K, n_total) motor torque applied from that row on
     L_ctrl_B: np.ndarray | None = None
     sigma_BR: np.ndarray | None = None
     steps: int = 0
@@ -66,7 +68,7 @@ class Trajectory:
                       nonconservative=np.asarray(list(self.nonconservative), dtype=str).reshape(-1),
                       steps=np.int64(self.steps), rejected=np.int64(self.rejected),
                       wall_time=np.float64(self.wall_time))
-        for key in ("theta_ref", "theta_dot_ref", "L_ctrl_B", "sigma_BR"):
+        for key in ("theta_ref", "theta_dot_ref", "u_command", "u_applied", "L_ctrl_B", "sigma_BR"):
             if getattr(self, key) is not None:
                 arrays[key] = getattr(self, key)
         arrays.update(self.extra)

@@ -1,0 +1,57 @@
+/* kanechain runtime: motor limits and friction of one hinge (see actuators.h). */
+#include "actuators.h"
+
+#include <math.h>
+
+static double sign(double x) { return (double)((x > 0.0) - (x < 0.0)); }
+
+/* ConfigureRWRequests: each step acts on the result of the one before */
+double kc_limit_motor(const kc_actuator *a, double u, double Omega) {
+    if (a->u_max > 0.0) { /* torque saturation */
+        if (u > a->u_max) u = a->u_max;
+        else if (u < -a->u_max) u = -a->u_max;
+    }
+    if (fabs(u) < a->u_min) u = 0.0; /* deadband */
+    if (a->P_max > 0.0 && fabs(u * Omega) >= a->P_max) /* power: Omega != 0 here */
+        u = copysign(a->P_max / Omega, u);
+    /* speed: a torque that decelerates the hinge still passes; no hysteresis */
+    if (a->Omega_max > 0.0 && fabs(Omega) >= a->Omega_max && Omega * u >= 0.0) u = 0.0;
+    return u;
+}
+
+int kc_has_limits(const kc_actuator *a) {
+    return a->u_max > 0.0 || a->u_min > 0.0 || a->P_max > 0.0 || a->Omega_max > 0.0;
+}
+
+int kc_has_friction(const kc_actuator *a) { return a->f_coulomb != 0.0 || a->beta_static > 0.0; }
+
+/* Stribeck branch without the viscous term:
+ * sqrt(2e) (f_s - f_c) exp(-(w/beta)^2 / 2) w / (beta sqrt 2) + f_c tanh(10 w / beta),
+ * the formula Basilisk's code runs (its PDF prints another) */
+static double stribeck_force(const kc_actuator *a, double w) {
+    double q = w / a->beta_static;
+    return sqrt(2.0 * exp(1.0)) * (a->f_static - a->f_coulomb) * exp(-q * q / 2.0) * w /
+               (a->beta_static * sqrt(2.0)) +
+           a->f_coulomb * tanh(w * 10.0 / a->beta_static);
+}
+
+double kc_friction(const kc_actuator *a, double Omega, double Omega_before, int *stribeck) {
+    const double w_lc = KC_OMEGA_LIMIT_CYCLE;
+    int on = a->beta_static > 0.0;
+    /* the flag: set near rest, kept while the speed magnitude does not fall
+     * (sign of Omega and of its change since the step began not opposite) */
+    if (fabs(Omega) < 0.1 * w_lc && on) *stribeck = 1;
+    double s_w = sign(Omega), s_dw = sign(Omega - Omega_before);
+    *stribeck = (*stribeck && fabs(s_w - s_dw) < 2.0 && on) ? 1 : 0;
+    double f, f_lc;
+    if (*stribeck) {
+        f = stribeck_force(a, Omega);
+        f_lc = stribeck_force(a, w_lc);
+    } else {
+        f = s_w * a->f_coulomb;
+        f_lc = a->f_coulomb;
+    }
+    /* the ramp below the limit-cycle speed */
+    if (fabs(Omega) < w_lc) f = f_lc / w_lc * Omega;
+    return -f;
+}
