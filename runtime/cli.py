@@ -13,9 +13,11 @@ import sys
 import time
 from pathlib import Path
 
-from .analysis import verify
+from .analysis import modes as modal
+from .analysis import modes_file, verify
 from .analysis.advice import step_warning
 from .analysis.plotting import all_figures, conservation_figure
+from .analysis.second_order import HUBS, notes, structural_system
 from .derivation.model import ModelError
 from .scenario.loader import load
 from .simulation.integrate import IntegrationError, run
@@ -42,6 +44,13 @@ def _parser() -> argparse.ArgumentParser:
     g = sub.add_parser("plot", help="figures of a trajectory")
     g.add_argument("trajectory", help="trajectory file (.npz)")
     g.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the PNG files")
+    m = sub.add_parser("modes", help="structural modes at the scenario's configuration (docs/modes.md)")
+    m.add_argument("scenario", help="scenario file (.toml)")
+    m.add_argument("--hub", choices=HUBS, default="free",
+                   help="free: the free-flying spacecraft (6 rigid modes); fixed: the chains "
+                        "cantilevered on a fixed hub")
+    m.add_argument("-o", "--output", metavar="MODES.npz", help="write the modes here")
+    m.add_argument("--plot", metavar="DIR", help="folder for drawings of the mode shapes")
     return p
 
 
@@ -135,10 +144,33 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_modes(args) -> int:
+    scenario = load(args.scenario)
+    out = Path(args.output) if args.output else None
+    if out is not None and not out.parent.is_dir():
+        raise ModelError("-o", f"folder {str(out.parent)!r} does not exist", out.name)
+    if args.plot and Path(args.plot).exists() and not Path(args.plot).is_dir():
+        raise ModelError("--plot", f"{args.plot!r} is not a folder", args.plot)
+    result = modal.solve(structural_system(scenario, args.hub))
+    for line in notes(scenario):
+        print(f"kanechain modes: note: {line}", file=sys.stderr)
+    print(modal.table(result))
+    if out is not None:
+        modes_file.save(result, out, scenario.name)
+        print(f"wrote {out}")
+    if args.plot:
+        from .analysis.mode_figures import mode_figures
+
+        for path in mode_figures(scenario, result, args.plot):
+            print(f"wrote {path}")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"run": cmd_run, "verify": cmd_verify, "plot": cmd_plot}[args.command](args)
+        return {"run": cmd_run, "verify": cmd_verify, "plot": cmd_plot,
+                "modes": cmd_modes}[args.command](args)
     except ModelError as err:
         print(f"kanechain: {err}", file=sys.stderr)
         return BAD_INPUT
