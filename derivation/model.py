@@ -323,13 +323,14 @@ class ChainPartials:
     inertia about its CoM I[j], CoM position from B r_Sc[j] (Eq. 17), and
     the partial velocity of its CoM V[j, a] and partial angular velocity
     W[j, a] with respect to hinge rate a (Table 2, rows 7..6+N), hub held
-    fixed."""
+    fixed; its hinge point from B r_S[j] (Eq. 17)."""
 
     m: np.ndarray
     I: np.ndarray
     r_Sc: np.ndarray
     V: np.ndarray
     W: np.ndarray
+    r_S: np.ndarray
 
 
 def chain_partials(chain: Chain, theta: np.ndarray) -> ChainPartials:
@@ -354,7 +355,7 @@ def chain_partials(chain: Chain, theta: np.ndarray) -> ChainPartials:
     outboard = np.tril(np.ones((n, n)))  # [j, a] = 1 when body j is outboard of (or is) hinge a
     V = np.cross(s[None, :, :], r_Sc[:, None, :] - r_S[None, :, :]) * outboard[:, :, None]
     W = np.broadcast_to(s[None, :, :], (n, n, 3)) * outboard[:, :, None]
-    return ChainPartials(m, I, r_Sc, V, W)
+    return ChainPartials(m, I, r_Sc, V, W, r_S)
 
 
 def effector_mass_matrix_fast(chain: Chain, theta) -> np.ndarray:

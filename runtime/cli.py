@@ -13,8 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from .analysis import modes as modal
-from .analysis import modes_file, verify
+from .analysis import verify
 from .analysis.advice import step_warning
 from .analysis.plotting import all_figures, conservation_figure
 from .analysis.second_order import HUBS, notes, structural_system
@@ -145,13 +144,18 @@ def cmd_plot(args) -> int:
 
 
 def cmd_modes(args) -> int:
+    # scipy (the eigensolver) is loaded by this command only, like matplotlib by the figures
+    from .analysis import modes as modal
+    from .analysis import modes_file
+
     scenario = load(args.scenario)
     out = Path(args.output) if args.output else None
     if out is not None and not out.parent.is_dir():
         raise ModelError("-o", f"folder {str(out.parent)!r} does not exist", out.name)
     if args.plot and Path(args.plot).exists() and not Path(args.plot).is_dir():
         raise ModelError("--plot", f"{args.plot!r} is not a folder", args.plot)
-    result = modal.solve(structural_system(scenario, args.hub))
+    system = structural_system(scenario, args.hub)
+    result = modal.solve(system)
     for line in notes(scenario):
         print(f"kanechain modes: note: {line}", file=sys.stderr)
     print(modal.table(result))
@@ -159,10 +163,12 @@ def cmd_modes(args) -> int:
         modes_file.save(result, out, scenario.name)
         print(f"wrote {out}")
     if args.plot:
-        from .analysis.mode_figures import mode_figures
+        from .analysis.mode_figures import MAX_DRAWN, mode_figures
 
-        for path in mode_figures(scenario, result, args.plot):
+        for path in mode_figures(scenario, result, system.dofs, args.plot):
             print(f"wrote {path}")
+        if len(result.omega_n) > MAX_DRAWN:
+            print(f"drew the first {MAX_DRAWN} of {len(result.omega_n)} modes")
     return 0
 
 

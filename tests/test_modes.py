@@ -269,3 +269,24 @@ def test_command_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, says):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0] and "Traceback" not in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_drawn_bodies_are_their_equivalent_boxes():
+    """A subpanel's box axes are its width, length and thickness, centered on its CoM."""
+    from kanechain.analysis.mode_figures import box_axes
+
+    R = samples.random_rotation(np.random.default_rng(61))
+    I = R @ kc.box_inertia(4.0, (3.0, 1.2, 0.3)) @ R.T
+    segs = box_axes(4.0, I, np.array([1.0, 2.0, 3.0]))
+    np.testing.assert_allclose(segs.mean(axis=1), [[1.0, 2.0, 3.0]] * 3, atol=1e-14)
+    lengths = np.sort(np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1))
+    np.testing.assert_allclose(lengths, [0.3, 1.2, 3.0], rtol=1e-12)
+
+
+def test_command_draws_the_mode_shapes(tmp_path, capsys):
+    folder = tmp_path / "figs"
+    assert main(["modes", "scenarios/robotic_arm.toml", "--plot", str(folder)]) == 0
+    names = sorted(p.name for p in folder.iterdir())
+    assert names == [f"mode_0{r}.png" for r in range(1, 5)]
+    for n in names:
+        assert (folder / n).read_bytes()[:4] == b"\x89PNG"
