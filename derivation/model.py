@@ -43,7 +43,10 @@ class ModelError(ValueError):
         return ModelError(self.where, self.message, source)
 
 
-def _vec(value, where: str) -> np.ndarray:
+# Input conversions shared by every dataclass that takes user numbers: each
+# returns a read-only float array (or a float) or raises ModelError at `where`.
+
+def as_vector3(value, where: str) -> np.ndarray:
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -56,7 +59,7 @@ def _vec(value, where: str) -> np.ndarray:
     return arr
 
 
-def _mat(value, where: str) -> np.ndarray:
+def as_matrix33(value, where: str) -> np.ndarray:
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -69,7 +72,7 @@ def _mat(value, where: str) -> np.ndarray:
     return arr
 
 
-def _scalar(value, where: str) -> float:
+def as_scalar(value, where: str) -> float:
     if isinstance(value, bool):
         raise ModelError(where, f"expected a number, got {value!r}")
     try:
@@ -127,9 +130,9 @@ class Hub:
 
     def __post_init__(self):
         where = "hub"
-        object.__setattr__(self, "mass", _scalar(self.mass, f"{where}.mass"))
-        object.__setattr__(self, "I_Bc_B", _mat(self.I_Bc_B, f"{where}.I_Bc_B"))
-        object.__setattr__(self, "r_BcB_B", _vec(self.r_BcB_B, f"{where}.r_BcB_B"))
+        object.__setattr__(self, "mass", as_scalar(self.mass, f"{where}.mass"))
+        object.__setattr__(self, "I_Bc_B", as_matrix33(self.I_Bc_B, f"{where}.I_Bc_B"))
+        object.__setattr__(self, "r_BcB_B", as_vector3(self.r_BcB_B, f"{where}.r_BcB_B"))
         if self.mass <= 0.0:
             raise ModelError(f"{where}.mass", f"must be > 0, got {self.mass}")
         check_inertia(self.I_Bc_B, f"{where}.I_Bc_B", definite=True)
@@ -167,7 +170,7 @@ class Actuator:
             if value is None:
                 kw[f.name] = None
                 continue
-            x = _scalar(value, key)
+            x = as_scalar(value, key)
             if f.name in ACTUATOR_POSITIVE and not x > 0.0:
                 raise ModelError(key, f"must be > 0, got {x} (leave it out for no limit)")
             if f.name in ACTUATOR_NONNEGATIVE and not x >= 0.0:
@@ -210,7 +213,7 @@ class Hinge:
         ``where.<field>``."""
         kw = {}
         for name in HINGE_NUMBERS:
-            kw[name] = _scalar(getattr(self, name), f"{where}.{name}")
+            kw[name] = as_scalar(getattr(self, name), f"{where}.{name}")
         if not isinstance(self.locked, bool):
             raise ModelError(f"{where}.locked", f"expected true or false, got {self.locked!r}")
         for name in ("k", "c"):
@@ -247,11 +250,11 @@ class Body:
 
     def __post_init__(self):
         w = self.where
-        object.__setattr__(self, "mass", _scalar(self.mass, f"{w}.mass"))
+        object.__setattr__(self, "mass", as_scalar(self.mass, f"{w}.mass"))
         for name in ("r_ScS_S", "r_SP_P", "s_hat_S"):
-            object.__setattr__(self, name, _vec(getattr(self, name), f"{w}.{name}"))
+            object.__setattr__(self, name, as_vector3(getattr(self, name), f"{w}.{name}"))
         for name in ("I_Sc_S", "dcm_S0P"):
-            object.__setattr__(self, name, _mat(getattr(self, name), f"{w}.{name}"))
+            object.__setattr__(self, name, as_matrix33(getattr(self, name), f"{w}.{name}"))
         if not isinstance(self.hinge, Hinge):
             raise ModelError(f"{w}.hinge", f"expected a Hinge, got {self.hinge!r}")
         object.__setattr__(self, "hinge", self.hinge.checked(w))

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Body, Chain, Model
+from .model import Chain, Model
 
 
 def tilde(v: np.ndarray) -> np.ndarray:

@@ -35,9 +35,9 @@ from .derivation.model import (
     Chain,
     Hinge,
     ModelError,
-    _mat,
-    _scalar,
-    _vec,
+    as_matrix33,
+    as_scalar,
+    as_vector3,
     check_dcm,
     check_inertia,
     check_unit_axis,
@@ -138,13 +138,13 @@ def box_inertia(mass: float, size: Sequence[float]) -> np.ndarray:
 def wheel_frame(spin_axis, transverse_hint, where: str) -> np.ndarray:
     """[W P]: rows w1 = the unit spin axis, w2 = the part of the hint normal
     to w1 (or a fixed normal direction without a hint), w3 = w1 x w2."""
-    w1 = _vec(spin_axis, where)
+    w1 = as_vector3(spin_axis, where)
     check_unit_axis(w1, where)
     if transverse_hint is None:
         # the basis vector least aligned with w1 gives a well-conditioned normal
         hint = np.eye(3)[int(np.argmin(np.abs(w1)))]
     else:
-        hint = _vec(transverse_hint, where.rsplit(".", 1)[0] + ".transverse_axis_B")
+        hint = as_vector3(transverse_hint, where.rsplit(".", 1)[0] + ".transverse_axis_B")
     w2 = hint - (hint @ w1) * w1
     norm = float(np.linalg.norm(w2))
     if norm < 1e-9:
@@ -155,20 +155,20 @@ def wheel_frame(spin_axis, transverse_hint, where: str) -> np.ndarray:
 
 
 def _number(value, where: str, low: float | None = None, strict: bool = False) -> float:
-    x = _scalar(value, where)
+    x = as_scalar(value, where)
     if low is not None and (x <= low if strict else x < low):
         raise ModelError(where, f"must be {'>' if strict else '>='} {low}, got {x}")
     return x
 
 
 def _inertia(value, where: str) -> np.ndarray:
-    I = _mat(value, where)
+    I = as_matrix33(value, where)
     check_inertia(I, where, definite=False)
     return I
 
 
 def _dcm(value, where: str) -> np.ndarray:
-    C = _mat(value, where)
+    C = as_matrix33(value, where)
     check_dcm(C, where)
     return C
 
@@ -177,18 +177,18 @@ def _wheel_body(wheel: Wheel, r_SP_P, dcm_S0P, where: str) -> Body:
     """The wheel spins about the first axis of its frame (its dcm_S0P)."""
     J_s = _number(wheel.J_s, f"{where}.J_s", 0.0, strict=True)
     J_t = _number(wheel.J_t, f"{where}.J_t", 0.0)
-    J13 = _scalar(wheel.product_of_inertia, f"{where}.product_of_inertia")
+    J13 = as_scalar(wheel.product_of_inertia, f"{where}.product_of_inertia")
     I_W = np.array([[J_s, 0.0, J13], [0.0, J_t, 0.0], [J13, 0.0, J_t]])
     check_inertia(I_W, f"{where}.product_of_inertia", definite=False)
     return Body(mass=_number(wheel.mass, f"{where}.mass", 0.0), I_Sc_S=I_W,
-                r_ScS_S=(0.0, _scalar(wheel.com_offset, f"{where}.com_offset"), 0.0),
+                r_ScS_S=(0.0, as_scalar(wheel.com_offset, f"{where}.com_offset"), 0.0),
                 r_SP_P=r_SP_P, s_hat_S=X_HAT, dcm_S0P=dcm_S0P, hinge=wheel, where=where)
 
 
 def _panel_body(panel: Panel, r_SP_P, dcm_S0P, where: str) -> Body:
     return Body(mass=_number(panel.mass, f"{where}.mass", 0.0),
                 I_Sc_S=_inertia(panel.I_Sc_S, f"{where}.I_Sc_S"),
-                r_ScS_S=(-_scalar(panel.d, f"{where}.d"), 0.0, 0.0), r_SP_P=r_SP_P,
+                r_ScS_S=(-as_scalar(panel.d, f"{where}.d"), 0.0, 0.0), r_SP_P=r_SP_P,
                 s_hat_S=Y_HAT, dcm_S0P=dcm_S0P, hinge=panel, where=where)
 
 
@@ -210,13 +210,13 @@ def reaction_wheel(name: str, *, wheel: Wheel, spin_axis_B, r_WB_B=ZERO3,
     w2 ``transverse_axis_B`` made normal to w1 (the direction of the static
     imbalance; any normal by default), w3 = w1 x w2."""
     dcm_WB = wheel_frame(spin_axis_B, transverse_axis_B, f"{name}.spin_axis_B")
-    return Chain(name, (_wheel_body(wheel, _vec(r_WB_B, f"{name}.r_WB_B"), dcm_WB, name),))
+    return Chain(name, (_wheel_body(wheel, as_vector3(r_WB_B, f"{name}.r_WB_B"), dcm_WB, name),))
 
 
 def hinged_panel(name: str, *, panel: Panel, r_HB_B, dcm_HB=EYE3) -> Chain:
     """A rigid panel on one hinge at ``r_HB_B`` (B components), hinge frame
     ``dcm_HB = [H B]``: hinge axis h2, CoM a distance ``panel.d`` along -h1."""
-    return Chain(name, (_panel_body(panel, _vec(r_HB_B, f"{name}.r_HB_B"),
+    return Chain(name, (_panel_body(panel, as_vector3(r_HB_B, f"{name}.r_HB_B"),
                                     _dcm(dcm_HB, f"{name}.dcm_HB"), name),))
 
 
@@ -229,7 +229,7 @@ def dual_hinged_panel(name: str, *, panels: Sequence[Panel], l1: float, r_H1B_B,
     if len(panels) != 2:
         raise ModelError(f"{name}.panel", f"a dual-hinged panel has exactly 2 panels, got {len(panels)}")
     l1 = _number(l1, f"{name}.l1", 0.0)
-    first = _panel_body(panels[0], _vec(r_H1B_B, f"{name}.r_H1B_B"),
+    first = _panel_body(panels[0], as_vector3(r_H1B_B, f"{name}.r_H1B_B"),
                         _dcm(dcm_H1B, f"{name}.dcm_H1B"), f"{name}.panel[1]")
     second = _panel_body(panels[1], (-l1, 0.0, 0.0), EYE3, f"{name}.panel[2]")
     return Chain(name, (first, second))
@@ -246,9 +246,9 @@ def vscmg(name: str, *, gimbal: Gimbal, wheel: Wheel, r_GB_B, gimbal_axis_B, spi
     wheel frame is G at zero wheel angle, so the static imbalance lies along
     g_t.  DOFs: gimbal angle (``gimbal.theta``), wheel angle (``wheel.theta``,
     speed ``wheel.theta_dot``)."""
-    g_g = _vec(gimbal_axis_B, f"{name}.gimbal_axis_B")
+    g_g = as_vector3(gimbal_axis_B, f"{name}.gimbal_axis_B")
     check_unit_axis(g_g, f"{name}.gimbal_axis_B")
-    g_s = _vec(spin_axis_B, f"{name}.spin_axis_B")
+    g_s = as_vector3(spin_axis_B, f"{name}.spin_axis_B")
     check_unit_axis(g_s, f"{name}.spin_axis_B")
     if abs(float(g_s @ g_g)) > 1e-9:
         raise ModelError(f"{name}.spin_axis_B", "must be normal to the gimbal axis")
@@ -256,10 +256,10 @@ def vscmg(name: str, *, gimbal: Gimbal, wheel: Wheel, r_GB_B, gimbal_axis_B, spi
     gw = f"{name}.gimbal"
     gimbal_body = Body(mass=_number(gimbal.mass, f"{gw}.mass", 0.0),
                        I_Sc_S=_inertia(gimbal.I_Sc_S, f"{gw}.I_Sc_S"),
-                       r_ScS_S=_vec(gimbal.r_ScS_S, f"{gw}.r_ScS_S"),
-                       r_SP_P=_vec(r_GB_B, f"{name}.r_GB_B"), s_hat_S=Z_HAT,
+                       r_ScS_S=as_vector3(gimbal.r_ScS_S, f"{gw}.r_ScS_S"),
+                       r_SP_P=as_vector3(r_GB_B, f"{name}.r_GB_B"), s_hat_S=Z_HAT,
                        dcm_S0P=dcm_GB, hinge=gimbal, where=gw)
-    wheel_body = _wheel_body(wheel, _vec(r_WG_G, f"{name}.r_WG_G"), EYE3, f"{name}.wheel")
+    wheel_body = _wheel_body(wheel, as_vector3(r_WG_G, f"{name}.r_WG_G"), EYE3, f"{name}.wheel")
     return Chain(name, (gimbal_body, wheel_body))
 
 
@@ -278,14 +278,14 @@ def robotic_arm(name: str, *, links: Sequence[Link]) -> Chain:
             raise ModelError(f"{lw}.axis", f"a joint has 1 to 3 axes, got {len(axes)}")
         mass = _number(link.mass, f"{lw}.mass", 0.0)
         I = _inertia(link.I_Sc_S, f"{lw}.I_Sc_S")
-        r_ScS_S = _vec(link.r_ScS_S, f"{lw}.r_ScS_S")
-        r_joint = _vec(link.r_SP_P, f"{lw}.r_SP_P")
+        r_ScS_S = as_vector3(link.r_ScS_S, f"{lw}.r_ScS_S")
+        r_joint = as_vector3(link.r_SP_P, f"{lw}.r_SP_P")
         dcm_joint = _dcm(link.dcm_S0P, f"{lw}.dcm_S0P")
         for j, axis in enumerate(axes, start=1):
             aw = f"{lw}.axis[{j}]"
             # the joint's later axes sit at the same point, in the turned frame
             r_SP_P, dcm_S0P = (r_joint, dcm_joint) if j == 1 else (ZERO3, EYE3)
-            s_hat = _vec(axis.s_hat_S, f"{aw}.s_hat_S")
+            s_hat = as_vector3(axis.s_hat_S, f"{aw}.s_hat_S")
             if j < len(axes):
                 bodies.append(_massless_body(s_hat, r_SP_P, dcm_S0P, axis, aw))
             else:
@@ -299,8 +299,8 @@ def _per_subpanel(value, n: int, where: str) -> list[float]:
     if isinstance(value, (list, tuple, np.ndarray)):
         if len(value) != n:
             raise ModelError(where, f"expected one value per subpanel ({n}), got {len(value)}")
-        return [_scalar(v, f"{where}[{i + 1}]") for i, v in enumerate(value)]
-    return [_scalar(value, where)] * n
+        return [as_scalar(v, f"{where}[{i + 1}]") for i, v in enumerate(value)]
+    return [as_scalar(value, where)] * n
 
 
 def flexible_panel(name: str, *, length: float, width: float, thickness: float,
@@ -331,7 +331,7 @@ def flexible_panel(name: str, *, length: float, width: float, thickness: float,
     width = _number(width, f"{w}.width", 0.0, strict=True)
     thickness = _number(thickness, f"{w}.thickness", 0.0)
     mass = _number(mass, f"{w}.mass", 0.0, strict=True)
-    r_root = _vec(r_HB_B, f"{w}.r_HB_B")
+    r_root = as_vector3(r_HB_B, f"{w}.r_HB_B")
     dcm_root = _dcm(dcm_HB, f"{w}.dcm_HB")
     k_b, c_b, k_t, c_t = (_number(v, f"{w}.{key}", 0.0) for key, v in (
         ("k_bending", k_bending), ("c_bending", c_bending),

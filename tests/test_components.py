@@ -516,6 +516,11 @@ BAD_ARM = [
     ("[[effector]]\ntype = \"flexible_panel\"\nname = \"p\"\nlength = 1.0\nwidth = 1.0\nthickness = 0.1\n"
      "mass = 1.0\nn_subpanels = 2\nr_HB_B = [0.0, 0.0, 0.0]\ntheta_bending = [0.1]\n", "p.theta_bending"),
     ("[[effector]]\ntype = \"flexible_panel\"\nname = \"p\"\nlength = 1.0\nwidth = 1.0\nthickness = 0.1\n"
+     "mass = 1.0\nn_subpanels = 0\nr_HB_B = [0.0, 0.0, 0.0]\n", "p.n_subpanels"),
+    ("[[effector]]\ntype = \"flexible_panel\"\nname = \"p\"\nlength = 1.0\nwidth = 1.0\nthickness = 0.1\n"
+     "mass = 1.0\nn_subpanels = 2\nr_HB_B = [0.0, 0.0, 0.0]\ntheta_bending = [0.1, \"x\"]\n",
+     "p.theta_bending[2]"),
+    ("[[effector]]\ntype = \"flexible_panel\"\nname = \"p\"\nlength = 1.0\nwidth = 1.0\nthickness = 0.1\n"
      "mass = 0.0\nn_subpanels = 2\nr_HB_B = [0.0, 0.0, 0.0]\n", "p.mass"),
 ]
 

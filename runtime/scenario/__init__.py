@@ -19,12 +19,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..derivation.model import Model, ModelError, _scalar, _vec
-from ..errors import within
+from ..derivation.model import Model, ModelError, as_scalar, as_vector3
 from .controller import MrpPD
 from .orbit import Orbit
 from .profiles import KINDS as PROFILE_KINDS
-from .profiles import Constant, Profile, Segment
+from .profiles import Constant, Profile, Segment, check_profile_on
 
 INTEGRATORS = ("rk4", "dopri5")
 MULTIPLE_TOL = 1e-9  # output_dt / dt may differ from an integer by this, relative
@@ -52,7 +51,7 @@ class Simulation:
 
     def __post_init__(self):
         for key in ("duration", "dt"):
-            object.__setattr__(self, key, _scalar(getattr(self, key), key))
+            object.__setattr__(self, key, as_scalar(getattr(self, key), key))
             if not getattr(self, key) > 0.0:
                 raise ModelError(key, f"must be > 0, got {getattr(self, key)}")
         if self.integrator not in INTEGRATORS:
@@ -60,7 +59,7 @@ class Simulation:
                                            f"(known: {', '.join(INTEGRATORS)})")
         if self.output_dt is None:
             object.__setattr__(self, "output_dt", self.dt)
-        object.__setattr__(self, "output_dt", _scalar(self.output_dt, "output_dt"))
+        object.__setattr__(self, "output_dt", as_scalar(self.output_dt, "output_dt"))
         if not self.output_dt > 0.0:
             raise ModelError("output_dt", f"must be > 0, got {self.output_dt}")
         if steps_in(self.output_dt, self.dt) is None:
@@ -71,7 +70,7 @@ class Simulation:
                 continue
             if self.integrator != "dopri5":
                 raise ModelError(key, "applies to integrator = \"dopri5\" only")
-            object.__setattr__(self, key, _scalar(value, key))
+            object.__setattr__(self, key, as_scalar(value, key))
             if not getattr(self, key) > 0.0:
                 raise ModelError(key, f"must be > 0, got {getattr(self, key)}")
         if self.integrator == "dopri5":
@@ -103,7 +102,7 @@ class Gravity:
     mu: float
 
     def __post_init__(self):
-        object.__setattr__(self, "mu", _scalar(self.mu, "mu"))
+        object.__setattr__(self, "mu", as_scalar(self.mu, "mu"))
         if not self.mu > 0.0:
             raise ModelError("mu", f"must be > 0, got {self.mu}")
 
@@ -116,8 +115,8 @@ class PointB:
     v_BN_N: np.ndarray
 
     def __post_init__(self):
-        object.__setattr__(self, "r_BN_N", _vec(self.r_BN_N, "r_BN_N"))
-        object.__setattr__(self, "v_BN_N", _vec(self.v_BN_N, "v_BN_N"))
+        object.__setattr__(self, "r_BN_N", as_vector3(self.r_BN_N, "r_BN_N"))
+        object.__setattr__(self, "v_BN_N", as_vector3(self.v_BN_N, "v_BN_N"))
 
 
 @dataclass(frozen=True)
@@ -128,8 +127,8 @@ class CenterOfMass:
     v_CN_N: np.ndarray
 
     def __post_init__(self):
-        object.__setattr__(self, "r_CN_N", _vec(self.r_CN_N, "r_CN_N"))
-        object.__setattr__(self, "v_CN_N", _vec(self.v_CN_N, "v_CN_N"))
+        object.__setattr__(self, "r_CN_N", as_vector3(self.r_CN_N, "r_CN_N"))
+        object.__setattr__(self, "v_CN_N", as_vector3(self.v_CN_N, "v_CN_N"))
 
 
 Translation = PointB | CenterOfMass | Orbit
@@ -144,8 +143,8 @@ class HubState:
     translation: Translation | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "sigma_BN", _vec(self.sigma_BN, "sigma_BN"))
-        object.__setattr__(self, "omega_BN_B", _vec(self.omega_BN_B, "omega_BN_B"))
+        object.__setattr__(self, "sigma_BN", as_vector3(self.sigma_BN, "sigma_BN"))
+        object.__setattr__(self, "omega_BN_B", as_vector3(self.omega_BN_B, "omega_BN_B"))
 
 
 @dataclass(frozen=True)
@@ -156,8 +155,8 @@ class Loads:
     F_N: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self):
-        object.__setattr__(self, "L_B", _vec(self.L_B, "L_B"))
-        object.__setattr__(self, "F_N", _vec(self.F_N, "F_N"))
+        object.__setattr__(self, "L_B", as_vector3(self.L_B, "L_B"))
+        object.__setattr__(self, "F_N", as_vector3(self.F_N, "F_N"))
 
 
 @dataclass(frozen=True)
@@ -207,13 +206,7 @@ class Scenario:
             if body.hinge.locked and body.hinge.theta_dot != 0.0:
                 raise ModelError(f"{body.where}.theta_dot", "a locked hinge starts (and stays) at rest")
             if prof is not None:
-                if body.hinge.locked:
-                    raise ModelError(f"{name}.profile", "a locked hinge takes no reference profile")
-                if body.hinge.theta_ref != 0.0 or body.hinge.theta_dot_ref != 0.0:
-                    raise ModelError(f"{name}.profile",
-                                     "give a profile or theta_ref/theta_dot_ref, not both")
-                with within(f"{name}.profile"):
-                    prof.segments(body.hinge.theta)  # solves t_b: a travel too short fails here
+                check_profile_on(body.hinge, prof, f"{name}.profile")
 
     # -- what the compiled loop and the checks need -------------------------
 

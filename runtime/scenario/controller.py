@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..derivation.model import Model, ModelError, _scalar, _vec
+from ..derivation.model import Model, ModelError, as_scalar, as_vector3
 from ..derivation.reference import chain_kinematics, tilde
 
 
@@ -36,11 +36,11 @@ class MrpPD:
     period: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, "sigma_RN", _vec(self.sigma_RN, "sigma_RN"))
+        object.__setattr__(self, "sigma_RN", as_vector3(self.sigma_RN, "sigma_RN"))
         for key in ("K", "P", "T", "xi"):
             if getattr(self, key) is not None:
-                object.__setattr__(self, key, _scalar(getattr(self, key), key))
-        object.__setattr__(self, "period", _scalar(self.period, "period"))
+                object.__setattr__(self, key, as_scalar(getattr(self, key), key))
+        object.__setattr__(self, "period", as_scalar(self.period, "period"))
         direct = self.K is not None or self.P is not None
         settling = self.T is not None or self.xi is not None
         if direct and settling:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..derivation.model import ModelError, _scalar
+from ..derivation.model import ModelError, as_scalar
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,7 @@ class Orbit:
 
     def __post_init__(self):
         for key in ("a", "e", "i", "raan", "argp", "f"):
-            object.__setattr__(self, key, _scalar(getattr(self, key), key))
+            object.__setattr__(self, key, as_scalar(getattr(self, key), key))
         if self.e < 0.0:
             raise ModelError("e", f"eccentricity must be >= 0, got {self.e}")
         if self.e == 1.0:

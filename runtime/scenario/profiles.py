@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..derivation.model import Hinge
+from ..errors import ScenarioError, within
 
 DEGREE = 5  # highest power of local time in a segment
 
@@ -200,3 +201,15 @@ def pack(per_dof: list[list[Segment]]) -> tuple[np.ndarray, np.ndarray, np.ndarr
             coef.append(s.coef)
     return (start, np.array(t0, float).reshape(-1),
             np.array(coef, float).reshape(-1, DEGREE + 1))
+
+
+def check_profile_on(hinge: Hinge, profile, where: str) -> None:
+    """The rules for a reference profile on a hinge, ``where`` naming the
+    profile's table: not on a locked hinge, not together with a constant
+    reference, and a travel the profile can make from the hinge's angle."""
+    if hinge.locked:
+        raise ScenarioError(where, "a locked hinge takes no reference profile")
+    if hinge.theta_ref != 0.0 or hinge.theta_dot_ref != 0.0:
+        raise ScenarioError(where, "give a profile or theta_ref/theta_dot_ref, not both")
+    with within(where):
+        profile.segments(hinge.theta)  # solves t_b: a travel too short fails here

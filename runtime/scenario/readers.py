@@ -15,7 +15,7 @@ from __future__ import annotations
 from ..components import (EYE3, ZERO3, ZERO33, Axis, Gimbal, Link, Panel, Wheel, dual_hinged_panel,
                           flexible_panel, hinged_panel, reaction_wheel, robotic_arm, vscmg)
 from ..derivation.model import Actuator, ModelError
-from .tables import dof_name, number_or_list, read_hinge, subtable, subtables
+from .tables import dof_name, read_hinge, subtable, subtables
 
 
 def _read_actuator(t, prefix: str = "") -> Actuator | None:
@@ -111,19 +111,13 @@ def _file_robotic_arm(t):
 
 
 def _file_flexible_panel(t):
-    if t.has("n_subpanels"):
-        n = t.data["n_subpanels"]
-        if isinstance(n, bool) or not isinstance(n, int):
-            raise ModelError(t.key("n_subpanels"), f"expected a positive integer, got {n!r}")
-    t.number("n_subpanels")  # marks it read; its presence is required
-    kw = dict(length=t.number("length"), width=t.number("width"),
-              thickness=t.number("thickness"), mass=t.number("mass"),
-              n_subpanels=t.data["n_subpanels"], r_HB_B=t.vector("r_HB_B"),
-              dcm_HB=t.matrix("dcm_HB", EYE3))
+    kw = dict(n_subpanels=t.positive_integer("n_subpanels"), length=t.number("length"),
+              width=t.number("width"), thickness=t.number("thickness"), mass=t.number("mass"),
+              r_HB_B=t.vector("r_HB_B"), dcm_HB=t.matrix("dcm_HB", EYE3))
     for key in ("k_bending", "c_bending", "k_torsion", "c_torsion"):
         kw[key] = t.number(key, 0.0)
     for key in ("theta_bending", "theta_dot_bending", "theta_torsion", "theta_dot_torsion"):
-        kw[key] = number_or_list(t, key, 0.0)
+        kw[key] = t.number_or_numbers(key, 0.0)
     return flexible_panel(t.where, **kw), {}
 
 

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..derivation.model import HINGE_NUMBERS, ModelError
+from ..derivation.model import HINGE_NUMBERS, Hinge, ModelError
 from ..errors import within
 from .profiles import KINDS as PROFILE_KINDS
+from .profiles import check_profile_on
 
 _MISSING = object()
 
@@ -40,47 +41,47 @@ class Table:
             raise ModelError(self.key(key), "missing required key")
         return default
 
-    def number(self, key: str, default=_MISSING):
+    def _typed(self, key, default, ok, expected: str, convert, shown=None):
+        """The value of ``key`` when ``ok`` accepts it, converted; the default
+        (unchecked) when the key is absent; else the one error naming the key."""
         v = self._get(key, default)
         if v is default and default is not _MISSING:
             return v
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ModelError(self.key(key), f"expected a number, got {_kind(v)}")
-        return float(v)
+        if not ok(v):
+            raise ModelError(self.key(key), f"expected {expected}, got {(shown or _kind)(v)}")
+        return convert(v)
+
+    def number(self, key: str, default=_MISSING):
+        return self._typed(key, default, _is_number, "a number", float)
+
+    def positive_integer(self, key: str, default=_MISSING):
+        return self._typed(key, default, lambda v: _is_number(v) and isinstance(v, int) and v >= 1,
+                           "a positive integer", int, repr)
+
+    def number_or_numbers(self, key: str, default=_MISSING):
+        """A number, or an array of numbers (one per subpanel, say)."""
+        if not isinstance(self.data.get(key), list):
+            return self.number(key, default)
+        values = self._get(key, default)
+        for i, x in enumerate(values, start=1):
+            if not _is_number(x):
+                raise ModelError(f"{self.key(key)}[{i}]", f"expected a number, got {x!r}")
+        return [float(x) for x in values]
 
     def vector(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
-            raise ModelError(self.key(key), f"expected an array of 3 numbers, got {_kind(v)}")
-        return np.array(v, float)
+        return self._typed(key, default, lambda v: _is_array(v, 3, _is_number),
+                           "an array of 3 numbers", _floats)
 
     def matrix(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if not (isinstance(v, list) and len(v) == 3 and all(
-                isinstance(row, list) and len(row) == 3 and all(_is_number(x) for x in row)
-                for row in v)):
-            raise ModelError(self.key(key), f"expected a 3x3 array of numbers, got {_kind(v)}")
-        return np.array(v, float)
+        return self._typed(key, default,
+                           lambda v: _is_array(v, 3, lambda row: _is_array(row, 3, _is_number)),
+                           "a 3x3 array of numbers", _floats)
 
     def string(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if not isinstance(v, str):
-            raise ModelError(self.key(key), f"expected a string, got {_kind(v)}")
-        return v
+        return self._typed(key, default, lambda v: isinstance(v, str), "a string", str)
 
     def boolean(self, key: str, default=_MISSING):
-        v = self._get(key, default)
-        if v is default and default is not _MISSING:
-            return v
-        if not isinstance(v, bool):
-            raise ModelError(self.key(key), f"expected true or false, got {_kind(v)}")
-        return v
+        return self._typed(key, default, lambda v: isinstance(v, bool), "true or false", bool)
 
     def table(self, key: str, where: str | None = None) -> "Table | None":
         """Sub-table, or None when absent."""
@@ -103,6 +104,14 @@ class Table:
 
 def _is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _is_array(v, n: int, item) -> bool:
+    return isinstance(v, list) and len(v) == n and all(item(x) for x in v)
+
+
+def _floats(v) -> np.ndarray:
+    return np.array(v, float)
 
 
 def _kind(v) -> str:
@@ -157,11 +166,8 @@ def read_hinge(t, profiles: dict, dof: str) -> dict:
     its optional ``[profile]`` table goes into ``profiles[dof]``."""
     kw, profile = hinge_inputs(t)
     if profile is not None:
-        where = t.key("profile")
-        if kw["locked"]:
-            raise ModelError(where, "a locked hinge takes no reference profile")
-        with within(where):
-            profile.segments(kw["theta"])  # a travel too short for the profile fails here
+        # checked here too, so the message names the component's own table
+        check_profile_on(Hinge(**kw), profile, t.key("profile"))
         profiles[dof] = profile
     return kw
 
@@ -182,15 +188,3 @@ def subtables(t, key: str):
 def dof_name(t, index: int) -> str:
     """The DOF name of body ``index`` (from 1) of the effector being read."""
     return f"{t.where}.body[{index}]"
-
-
-def number_or_list(t, key: str, default: float):
-    """A number, or an array of numbers (one per subpanel etc.)."""
-    if t.has(key) and isinstance(t.data[key], list):
-        t.read.add(key)
-        values = t.data[key]
-        for i, v in enumerate(values, start=1):
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ModelError(f"{t.key(key)}[{i}]", f"expected a number, got {v!r}")
-        return [float(v) for v in values]
-    return t.number(key, default)

@@ -66,7 +66,9 @@ cdef extern from "integrator.h" nogil:
         long step, rejected, next_row
         double h
         double failed_t
-    int KC_AUX_N
+    int KC_RK4, KC_DOPRI5
+    int KC_AUX_R_CN, KC_AUX_V_CN, KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT
+    int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_N
     int KC_DONE, KC_MORE, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP
     int kc_sim_nx(const kc_sim *s)
     size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles)
@@ -80,6 +82,12 @@ cdef extern from "integrator.h" nogil:
 AUX_N = KC_AUX_N
 # the fields of kc_actuator (actuators.h), in order: one row of ``act`` per DOF
 ACTUATOR_FIELDS = ("u_max", "u_min", "P_max", "Omega_max", "f_coulomb", "f_static", "beta_static")
+METHODS = {"rk4": KC_RK4, "dopri5": KC_DOPRI5}
+# the columns of a recorded aux row (integrator.h's KC_AUX_* layout), by trajectory field
+AUX = dict(r_CN_N=slice(KC_AUX_R_CN, KC_AUX_R_CN + 3), v_CN_N=slice(KC_AUX_V_CN, KC_AUX_V_CN + 3),
+           E_orb=KC_AUX_E_ORB, H_orb_N=slice(KC_AUX_H_ORB, KC_AUX_H_ORB + 3), E_rot=KC_AUX_E_ROT,
+           H_rot_N=slice(KC_AUX_H_ROT, KC_AUX_H_ROT + 3), L_ctrl_B=slice(KC_AUX_L_CTRL, KC_AUX_L_CTRL + 3),
+           sigma_BR=slice(KC_AUX_SIGMA_BR, KC_AUX_SIGMA_BR + 3), m_sc=KC_AUX_M_SC)
 DONE, MORE = KC_DONE, KC_MORE
 ERRORS = {
     KC_ERR_FACTOR: "a mass matrix could not be factored (singular configuration)",

@@ -19,12 +19,8 @@ from ..generated._kernels import Kernel, api_capsule
 from ..scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
 from ..scenario.orbit import Orbit
 from ..scenario.profiles import pack
-from ._integrate import ACTUATOR_FIELDS, DONE, ERRORS, MORE, Simulator
+from ._integrate import ACTUATOR_FIELDS, AUX, DONE, ERRORS, METHODS, MORE, Simulator
 from .trajectory import Trajectory
-
-RK4, DOPRI5 = 0, 1
-AUX = dict(r_CN_N=slice(0, 3), v_CN_N=slice(3, 6), E_orb=6, H_orb_N=slice(7, 10), E_rot=10,
-           H_rot_N=slice(11, 14), L_ctrl_B=slice(14, 17), sigma_BR=slice(17, 20), m_sc=20)
 
 
 class IntegrationError(RuntimeError):
@@ -100,7 +96,7 @@ def build(scenario: Scenario, solver: str = "recursive"):
         controller=1 if ctrl else 0, K=K, P=P,
         sigma_RN=ctrl.sigma_RN if ctrl else np.zeros(3),
         ctrl_period=ctrl.period if ctrl else 0.0,
-        method=DOPRI5 if sim.integrator == "dopri5" else RK4,
+        method=METHODS[sim.integrator],
         dt=sim.dt, duration=sim.duration, n_steps=grid.n_steps, last_h=grid.last_h,
         out_stride=sim.output_stride, ctrl_stride=ctrl_stride,
         rtol=sim.rtol or 0.0, atol=sim.atol or 0.0,
