@@ -154,7 +154,7 @@ def cmd_modes(args) -> int:
         raise ModelError("-o", f"folder {str(out.parent)!r} does not exist", out.name)
     if args.plot and Path(args.plot).exists() and not Path(args.plot).is_dir():
         raise ModelError("--plot", f"{args.plot!r} is not a folder", args.plot)
-    system = structural_system(scenario, args.hub)
+    system = structural_system(scenario.model, args.hub)
     result = modal.solve(system)
     for line in notes(scenario):
         print(f"kanechain modes: note: {line}", file=sys.stderr)

@@ -305,8 +305,7 @@ def _per_subpanel(value, n: int, where: str) -> list[float]:
 
 def flexible_panel(name: str, *, length: float, width: float, thickness: float,
                    mass: float, n_subpanels: int, r_HB_B, dcm_HB=EYE3,
-                   k_bending: float = 0.0, c_bending: float = 0.0,
-                   k_torsion: float = 0.0, c_torsion: float = 0.0,
+                   k_bending=0.0, c_bending=0.0, k_torsion=0.0, c_torsion=0.0,
                    theta_bending=0.0, theta_dot_bending=0.0,
                    theta_torsion=0.0, theta_dot_torsion=0.0) -> Chain:
     """A homogeneous rectangular panel (``length`` along the hinge frame's y,
@@ -318,9 +317,10 @@ def flexible_panel(name: str, *, length: float, width: float, thickness: float,
     is at ``r_HB_B`` with hinge frame ``dcm_HB``, the next ones
     ``length / n`` further along y; each plate has mass ``mass / n``, its CoM
     half a subpanel out along y and the box inertia of a ``width x length/n x
-    thickness`` plate.  All bending hinges share k_bending, c_bending, all
-    torsion hinges k_torsion, c_torsion.  Initial angles and rates: one
-    number for all subpanels or one per subpanel.  DOF order: bending 1,
+    thickness`` plate.  Springs and dampers (k_bending, c_bending,
+    k_torsion, c_torsion), initial angles and rates: one number for all
+    subpanels or one per subpanel, root first (``analysis.mode_fit`` solves
+    for per-subpanel bending springs and dampers from target modes).  DOF order: bending 1,
     torsion 1, bending 2, torsion 2, ..."""
     w = name
     if isinstance(n_subpanels, bool) or not isinstance(n_subpanels, (int, np.integer)) \
@@ -333,9 +333,10 @@ def flexible_panel(name: str, *, length: float, width: float, thickness: float,
     mass = _number(mass, f"{w}.mass", 0.0, strict=True)
     r_root = as_vector3(r_HB_B, f"{w}.r_HB_B")
     dcm_root = _dcm(dcm_HB, f"{w}.dcm_HB")
-    k_b, c_b, k_t, c_t = (_number(v, f"{w}.{key}", 0.0) for key, v in (
-        ("k_bending", k_bending), ("c_bending", c_bending),
-        ("k_torsion", k_torsion), ("c_torsion", c_torsion)))
+    k_b, c_b, k_t, c_t = ([_number(v, f"{w}.{key}[{i + 1}]" if np.ndim(value) else f"{w}.{key}", 0.0)
+                           for i, v in enumerate(_per_subpanel(value, n, f"{w}.{key}"))]
+                          for key, value in (("k_bending", k_bending), ("c_bending", c_bending),
+                                             ("k_torsion", k_torsion), ("c_torsion", c_torsion)))
     th_b = _per_subpanel(theta_bending, n, f"{w}.theta_bending")
     thd_b = _per_subpanel(theta_dot_bending, n, f"{w}.theta_dot_bending")
     th_t = _per_subpanel(theta_torsion, n, f"{w}.theta_torsion")
@@ -347,8 +348,8 @@ def flexible_panel(name: str, *, length: float, width: float, thickness: float,
     for i in range(n):
         sw = f"{w}.subpanel[{i + 1}]"
         root, dcm = (r_root, dcm_root) if i == 0 else ((0.0, l_sub, 0.0), EYE3)
-        bend = Hinge(theta=th_b[i], theta_dot=thd_b[i], k=k_b, c=c_b)
-        twist = Hinge(theta=th_t[i], theta_dot=thd_t[i], k=k_t, c=c_t)
+        bend = Hinge(theta=th_b[i], theta_dot=thd_b[i], k=k_b[i], c=c_b[i])
+        twist = Hinge(theta=th_t[i], theta_dot=thd_t[i], k=k_t[i], c=c_t[i])
         bodies.append(_massless_body(X_HAT, root, dcm, bend, f"{sw}.bending"))
         bodies.append(Body(mass=m_sub, I_Sc_S=I_sub, r_ScS_S=(0.0, l_sub / 2.0, 0.0),
                            r_SP_P=ZERO3, s_hat_S=Y_HAT, hinge=twist, where=f"{sw}.torsion"))

@@ -1,6 +1,6 @@
 """Write the paper's flexible-panel scenario (Sec. VI.B) for any number of subpanels.
 
-    python scenarios/panel_generator.py N [-o FILE] [--expand]
+    python scenarios/panel_generator.py N [-o FILE] [--expand] [--mode F_HZ ZETA ...]
 
 The panel is always the paper's 18 x 3 x 0.3 m, 100 kg plate on the 1000 kg
 hub, slewing to sigma_RN = [0.3, 0.4, 0.5] under MRP feedback (T = 50 s,
@@ -18,6 +18,14 @@ subpanels.  Classic RK4 is stable only for |lambda| dt below about 2.8, so
 the generator picks the RK4 step: the paper's 0.1 s, or the largest step of
 the 1-2-5 series (a divisor of the 1 s output interval) with
 |lambda|max dt <= 1 (``--dt`` overrides it).
+
+``--mode F_HZ ZETA`` (one to three times, slowest first) gives target
+frequencies and damping ratios of the panel's first bending modes,
+cantilevered at its root (from a finite-element model or a test on a
+fixture); the generator then solves for per-subpanel bending springs and
+dampers that reproduce them (``kanechain.analysis.mode_fit``, docs/modes.md),
+prints the fit and its residual, and writes them into the scenario.
+Targets no panel of this lumping reaches are refused (exit status 2).
 """
 
 from __future__ import annotations
@@ -25,6 +33,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+import numpy as np
+
+from kanechain.derivation.model import ModelError
 
 PANEL = dict(length=18.0, width=3.0, thickness=0.3, mass=100.0, r_HB_B=[0.0, 1.5, 2.85],
              k_bending=400.0, c_bending=80.0, k_torsion=20.0, c_torsion=10.0)
@@ -92,17 +104,43 @@ c_torsion = 10.0          # N m s/rad
 STEPS = [0.1] + [float(f"{m}e-{e}") for e in range(2, 10) for m in (5, 2, 1)]
 
 
-def fastest_mode(n: int) -> float:
+# the fit must reach the targets to this (largest relative residual of omega_n and zeta)
+FIT_TOL = 1e-9
+
+
+def panel_chain(n: int, bending_modes=None):
+    """(the panel's chain, the fit or None): the paper's springs, or with
+    ``bending_modes`` [(omega_n rad/s, zeta), ...] the bending springs and
+    dampers fitted to them (ModelError when they are out of reach)."""
+    from kanechain.analysis.mode_fit import fitted_flexible_panel
+    from kanechain.components import flexible_panel
+    from kanechain.derivation.model import ModelError
+
+    if not bending_modes:
+        return flexible_panel("panel", n_subpanels=n, **PANEL), None
+    chain, fit = fitted_flexible_panel("panel", n_subpanels=n, bending_modes=bending_modes, **PANEL)
+    if fit.residual > FIT_TOL:
+        raise ModelError("--mode", "these targets are out of reach of the panel's hinges "
+                                   f"(largest relative residual {fit.residual:.3g}: "
+                                   f"{fit_summary(fit, bending_modes)}); see docs/modes.md")
+    return chain, fit
+
+
+def fit_summary(fit, bending_modes) -> str:
+    import math
+
+    return "; ".join(f"mode {r + 1}: {w / (2 * math.pi):.6g} Hz, zeta {z:.6g} "
+                     f"(target {t[0] / (2 * math.pi):.6g} Hz, {t[1]:.6g})"
+                     for r, (w, z, t) in enumerate(zip(fit.omega_n, fit.zeta, bending_modes)))
+
+
+def fastest_mode(chain) -> float:
     """|lambda|max of the panel's hinge dynamics linearized about the
     undeflected state on a fixed hub: theta_ddot = -M^-1 (K theta + C theta_dot),
     M the effector mass matrix (Eq. 48) at theta = 0."""
-    import numpy as np
-
     from kanechain.analysis.advice import mode_rate
-    from kanechain.components import flexible_panel
     from kanechain.derivation.reference import chain_kinematics, effector_mass_matrix
 
-    chain = flexible_panel("panel", n_subpanels=n, **PANEL)
     kin = chain_kinematics(chain, np.zeros(chain.n), np.zeros(chain.n), np.zeros(3))
     return mode_rate(effector_mass_matrix(kin), np.diag([b.hinge.k for b in chain.bodies]),
                      np.diag([b.hinge.c for b in chain.bodies]))
@@ -116,11 +154,8 @@ def _mat(m) -> str:
     return "[" + ", ".join(_vec(row) for row in m) + "]"
 
 
-def expanded_bodies(n: int) -> str:
+def expanded_bodies(chain) -> str:
     """The component's chain written out as [[effector.body]] tables."""
-    from kanechain.components import flexible_panel
-
-    chain = flexible_panel("panel", n_subpanels=n, **PANEL)
     out = ['[[effector]]\ntype = "spinning_bodies"\nname = "panel"\n']
     for i, b in enumerate(chain.bodies):
         kind = "bending" if i % 2 == 0 else "torsion"
@@ -131,11 +166,26 @@ def expanded_bodies(n: int) -> str:
     return "".join(out)
 
 
+def fitted_springs(chain, fit, bending_modes) -> str:
+    """The component's bending keys with the fitted per-subpanel values."""
+    bend = chain.bodies[0::2]
+    lines = "\n".join("#   " + part for part in fit_summary(fit, bending_modes).split("; "))
+    return (f"# bending springs and dampers fitted to {len(fit.k)} target mode(s), panel "
+            f"cantilevered at its root\n# (largest relative residual {fit.residual:.2g}):\n"
+            f"{lines}\n"
+            f"k_bending = {_vec([b.hinge.k for b in bend])}\n"
+            f"c_bending = {_vec([b.hinge.c for b in bend])}\n")
+
+
 def scenario_text(n: int, expand: bool = False, path: str = "scenarios/flexible_panel.toml",
-                  dt: float | None = None) -> str:
+                  dt: float | None = None, bending_modes=None, panel=None) -> str:
+    """The scenario; ``bending_modes`` [(omega_n rad/s, zeta), ...] fits the
+    bending springs and dampers to them (``panel``: panel_chain's result, if
+    already at hand)."""
     if n < 1:
         raise ValueError(f"the number of subpanels must be >= 1, got {n}")
-    lam = fastest_mode(n)
+    chain, fit = panel if panel is not None else panel_chain(n, bending_modes)
+    lam = fastest_mode(chain)
     if dt is None:
         dt = next(h for h in STEPS if h * lam <= 1.0)
         dt_note = f"fastest linearized mode {lam:.3g} 1/s, dt |lambda| = {dt * lam:.2f}"
@@ -144,12 +194,21 @@ def scenario_text(n: int, expand: bool = False, path: str = "scenarios/flexible_
     m_sub, l_sub = PANEL["mass"] / n, PANEL["length"] / n
     w, t = PANEL["width"], PANEL["thickness"]
     flags = (" --expand" if expand else "") + ("" if "given" not in dt_note else f" --dt {dt!r}")
+    for w, z in bending_modes or ():
+        flags += f" --mode {float(w / (2 * np.pi))!r} {float(z)!r}"
     head = HEAD.format(
         n=n, expand_flag=flags, dt=dt, dt_note=dt_note, path=path, stem=Path(path).stem,
         m_sub=m_sub, Ixx=m_sub * (l_sub * l_sub + t * t) / 12.0,
         Iyy=m_sub * (w * w + t * t) / 12.0, Izz=m_sub * (w * w + l_sub * l_sub) / 12.0,
         com=l_sub / 2.0, spacing=l_sub, table7=" (Table 7)" if n == 5 else "")
-    return head + (expanded_bodies(n) if expand else COMPONENT.format(n=n))
+    if expand:
+        return head + expanded_bodies(chain)
+    body = COMPONENT.format(n=n)
+    if fit is not None:
+        body = "\n".join(line for line in body.splitlines()
+                          if not line.startswith(("k_bending", "c_bending"))) + "\n"
+        body += fitted_springs(chain, fit, bending_modes)
+    return head + body
 
 
 def main(argv=None) -> int:
@@ -160,12 +219,30 @@ def main(argv=None) -> int:
                     help="write the explicit spinning_bodies chain instead of the component")
     ap.add_argument("--dt", type=float, default=None,
                     help="RK4 step in s (default: chosen from the chain's fastest mode)")
+    ap.add_argument("--mode", nargs=2, type=float, action="append", metavar=("F_HZ", "ZETA"),
+                    help="target frequency (Hz) and damping ratio of a bending mode of the panel "
+                         "cantilevered at its root; one to three times, slowest first: fits the "
+                         "bending springs and dampers")
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error(f"the number of subpanels must be >= 1, got {args.n}")
     if args.dt is not None and not (args.dt > 0 and round(1.0 / args.dt) * args.dt == 1.0):
         ap.error(f"--dt must be > 0 and divide the 1 s output interval, got {args.dt}")
-    text = scenario_text(args.n, args.expand, args.output or f"panel_{args.n}.toml", args.dt)
+    targets = [(2.0 * np.pi * f, z) for f, z in args.mode or ()]
+    if args.output and not Path(args.output).resolve().parent.is_dir():
+        print(f"panel_generator: -o: folder {str(Path(args.output).parent)!r} does not exist",
+              file=sys.stderr)
+        return 2
+    try:
+        panel = panel_chain(args.n, targets)
+    except ModelError as err:
+        print(f"panel_generator: {err}", file=sys.stderr)
+        return 2
+    if panel[1] is not None:
+        print(f"panel_generator: fitted {len(targets)} bending mode(s), largest relative residual "
+              f"{panel[1].residual:.2g}: {fit_summary(panel[1], targets)}", file=sys.stderr)
+    text = scenario_text(args.n, args.expand, args.output or f"panel_{args.n}.toml", args.dt,
+                         targets, panel)
     if args.output:
         Path(args.output).write_text(text)
     else:

@@ -62,7 +62,7 @@ def test_locked_hinges_are_not_coordinates():
     theta = np.array([b.hinge.theta for ch in model.chains for b in ch.bodies])
     full = system_mass_matrix(model, theta)
     for hub, keep in (("free", [0, 1, 2, 3, 4, 5, 6, 8, 9]), ("fixed", [6, 8, 9])):
-        s = structural_system(_scenario(model), hub)
+        s = structural_system(model, hub)
         assert s.coordinates[s.n_hub:] == ("chain1.body[1]", "chain1.body[3]", "chain2.body[1]")
         np.testing.assert_array_equal(s.M, full[np.ix_(keep, keep)])
 
@@ -81,7 +81,7 @@ def _panel_on_hub(hub_mass: float, hub_inertia: float, k: float, c: float):
 def test_panel_on_very_heavy_hub_is_sqrt_k_over_I_hinge(hub, tol):
     k, c = 30.0, 0.8
     model, I_hinge = _panel_on_hub(1e10, 1e12, k, c)
-    m = modal.solve(structural_system(_scenario(model), hub))
+    m = modal.solve(structural_system(model, hub))
     assert m.n_rigid == (6 if hub == "free" else 0)
     assert len(m.omega_n) == 1 and len(m.overdamped) == 0
     assert abs(m.omega_n[0] / np.sqrt(k / I_hinge) - 1.0) <= tol
@@ -122,7 +122,7 @@ def test_symmetric_free_free_pair_splits_as_the_two_mass_model():
     M_sym = 2 * m * d ** 2 + 2 * J - 4 * m ** 2 * d ** 2 / (M_h + 2 * m)
     I_tot = J_h + 2 * m * (a + d) ** 2 + 2 * J
     M_anti = 2 * m * d ** 2 + 2 * J - 4 * (m * (a + d) * d + J) ** 2 / I_tot
-    modes = modal.solve(structural_system(_scenario(model), "free"))
+    modes = modal.solve(structural_system(model, "free"))
     assert modes.n_rigid == 6 and len(modes.omega_n) == 2
     expect = {"symmetric": M_sym, "antisymmetric": M_anti}
     by_kind = {}
@@ -157,7 +157,7 @@ def test_rigid_modes_are_counted_and_left_out():
     # per damped hinge without a spring)
     for model, rigid, kept in ((base, 0, 8), (wheel_free, 1, 6), (wheel_damped, 1, 7)):
         for hub, extra in (("free", 6), ("fixed", 0)):
-            m = modal.solve(structural_system(_scenario(model), hub))
+            m = modal.solve(structural_system(model, hub))
             assert m.n_rigid == rigid + extra
             assert 2 * len(m.omega_n) + len(m.overdamped) == kept
             # no zero left in: every reported eigenvalue is well away from 0
@@ -170,7 +170,7 @@ def test_modes_solve_the_quadratic_eigenproblem():
     rng = np.random.default_rng(21)
     model = random_model(rng, (3, 2), inputs=True)
     for hub in ("free", "fixed"):
-        s = structural_system(_scenario(model), hub)
+        s = structural_system(model, hub)
         m = modal.solve(s)
         assert np.all(np.diff(m.omega_n) >= 0.0)
         for lam, x in zip(m.eigenvalues, m.shapes):
@@ -183,7 +183,7 @@ def test_eigenvalue_sensitivities_match_differences():
     rng = np.random.default_rng(31)
     model = random_model(rng, (3, 1), inputs=True)
     for hub in ("free", "fixed"):
-        s = structural_system(_scenario(model), hub)
+        s = structural_system(model, hub)
         m = modal.solve(s)
         h = s.n_hub
         for which, deriv in (("K", m.dlambda_dk), ("C", m.dlambda_dc)):
@@ -205,7 +205,7 @@ def test_participation_is_complete_for_cantilevered_modes():
     modes add up to the hinges' whole coupling to each hub direction."""
     rng = np.random.default_rng(41)
     model = random_model(rng, (3, 2))
-    m = modal.solve(structural_system(_scenario(model), "fixed"))
+    m = modal.solve(structural_system(model, "fixed"))
     assert len(m.omega_n) == 5
     np.testing.assert_allclose(m.participation.sum(axis=0), 1.0, rtol=1e-10)
 
@@ -221,7 +221,7 @@ def test_modes_predict_the_small_motion_of_the_nonlinear_run():
     delta = 1e-5 * rng.uniform(-1.0, 1.0, 4)
     at_rest = _with_hinges(model, theta_ref=theta0)
     moved = _with_hinges(model, theta=theta0 + delta, theta_ref=theta0)
-    s = structural_system(_scenario(at_rest), "free")
+    s = structural_system(at_rest, "free")
     m = modal.solve(s)
     duration = 2.0 * np.pi / m.omega_n[0]
     sc = Scenario(model=moved, simulation=Simulation(duration=duration, dt=duration / 4000,

@@ -108,12 +108,12 @@ def system_mass_matrix(model: Model, theta) -> np.ndarray:
     return M
 
 
-def structural_system(scenario: Scenario, hub: str = "free") -> SecondOrderSystem:
-    """M, C, K of the scenario's structure at its initial angles, at rest."""
+def structural_system(model: Model, hub: str = "free") -> SecondOrderSystem:
+    """M, C, K of the model's structure at its hinges' angles (a scenario's
+    initial ones), at rest."""
     if hub not in HUBS:
         raise ValueError(f"hub must be one of {HUBS}, got {hub!r}")
-    model = scenario.model
-    bodies = scenario.bodies()
+    bodies = [b for ch in model.chains for b in ch.bodies]
     theta = np.array([b.hinge.theta for b in bodies])
     dofs = tuple(i for i, b in enumerate(bodies) if not b.hinge.locked)
     n_hub = 6 if hub == "free" else 0

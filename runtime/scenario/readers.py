@@ -114,9 +114,8 @@ def _file_flexible_panel(t):
     kw = dict(n_subpanels=t.positive_integer("n_subpanels"), length=t.number("length"),
               width=t.number("width"), thickness=t.number("thickness"), mass=t.number("mass"),
               r_HB_B=t.vector("r_HB_B"), dcm_HB=t.matrix("dcm_HB", EYE3))
-    for key in ("k_bending", "c_bending", "k_torsion", "c_torsion"):
-        kw[key] = t.number(key, 0.0)
-    for key in ("theta_bending", "theta_dot_bending", "theta_torsion", "theta_dot_torsion"):
+    for key in ("k_bending", "c_bending", "k_torsion", "c_torsion",
+                "theta_bending", "theta_dot_bending", "theta_torsion", "theta_dot_torsion"):
         kw[key] = t.number_or_numbers(key, 0.0)
     return flexible_panel(t.where, **kw), {}
 
