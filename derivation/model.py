@@ -5,7 +5,7 @@ the SymPy derivation evaluates at them, the NumPy reference and the generated
 kernels compute with them, the runtime builds them from scenario files.
 They are immutable; workspaces live elsewhere.
 
-Conventions (``shared/spec/scenario-format.md``): ``[AB]`` maps B components to
+Conventions (docs/scenario-format.md): ``[AB]`` maps B components to
 A components; body ``i`` has frame ``S_i`` with origin at its hinge point, its
 zero-angle orientation relative to its parent is ``dcm_S0P = [S_i0 P]`` and it
 spins by ``theta_i`` about ``s_hat_S`` (components in ``S_i``).
@@ -193,7 +193,7 @@ class Actuator:
 class Hinge:
     """The hinge that carries a body: its initial state and torque inputs,
     ``u = u_motor - k (theta - theta_ref) - c (theta_dot - theta_dot_ref)``
-    (spec, "Hinge torque"), the motor command going through ``actuator``'s
+    (docs/scenario-format.md, conventions), the motor command going through ``actuator``'s
     limits and its friction added when given; a locked hinge stays at
     ``theta``.  Component parts that carry a hinge (``components.Wheel``
     etc.) extend it."""

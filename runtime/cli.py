@@ -27,8 +27,9 @@ BAD_INPUT = 2
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="kanechain", description=(
-        "Integrate a hub carrying chains of spinning bodies (scenario files: "
-        "shared/spec/scenario-format.md, docs/scenario-extensions.md)."))
+        "Integrate a hub carrying chains of spinning bodies. Every table and key of "
+        "a scenario file, and every key of a trajectory file: docs/scenario-format.md "
+        "(in the kanechain source tree)."))
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="integrate a scenario and write its trajectory")
     r.add_argument("scenario", help="scenario file (.toml)")

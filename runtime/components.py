@@ -13,12 +13,12 @@ the chains in a ``Model``; reference profiles attach to DOF names
 
 Scenario files: ``[[effector]]`` tables with ``type = "reaction_wheel"``
 etc., read by ``scenario.readers`` (``docs/components-hook.md``); the keys of
-each type are the builder's keyword arguments (``docs/components.md``), and
+each type are the builder's keyword arguments (docs/scenario-format.md), and
 every table that holds one DOF's hinge inputs may carry that DOF's
 ``[...profile]`` table.  This module reads no files.
 
 Per-DOF hinge inputs are the general effector's ``derivation.model.Hinge``
-(spec, "Hinge torque"); the parts below that sit on a hinge extend it with
+(docs/scenario-format.md, conventions); the parts below that sit on a hinge extend it with
 their own parameters, and a body built from a part takes it as its hinge.
 """
 

@@ -5,6 +5,7 @@ status 2 and no file (not even a temporary one) is left behind."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -18,52 +19,9 @@ from kanechain.simulation.integrate import run
 from kanechain.scenario.loader import load
 from kanechain.scenario import CenterOfMass, Gravity, HubState, Scenario, Simulation
 
-# The example of shared/spec/scenario-format.md, verbatim (comments included).
-SPEC_EXAMPLE = '''
-name = "two-link arm"                 # optional, free text
-
-[simulation]
-duration = 300.0                      # s, > 0
-dt = 0.2                              # s, > 0, fixed step
-integrator = "rk4"                    # default "rk4"; others as documented by the runtime
-output_dt = 1.0                       # optional, s, a multiple of dt; default dt
-
-[gravity]                             # optional; absent means no gravity
-mu = 3.986004415e14                   # m^3/s^2
-
-[hub]
-mass = 1000.0                         # kg, > 0
-I_Bc_B = [[3750, 0, 0], [0, 3750, 0], [0, 0, 1500]]  # kg m^2 about Bc, B components; symmetric positive definite
-r_BcB_B = [0.0, 0.0, 0.0]             # m, default zeros
-sigma_BN = [0.0, 0.0, 0.0]            # default zeros
-omega_BN_B = [0.0, 0.0, 0.0]          # rad/s, default zeros
-# Translational initial state: give exactly one of these three, or none (then B starts at rest at N):
-r_BN_N = [7000e3, 0.0, 0.0]           # m, position of point B ...
-v_BN_N = [0.0, 7.5e3, 0.0]            # m/s ... and its inertial velocity
-# r_CN_N = [...]; v_CN_N = [...]      # or position and velocity of the system center of mass C
-# [hub.orbit] a = 8000e3, e = 0.1, i = 0.0, raan = 0.0, argp = 0.0, f = 0.0   # or classical elements of C (angles in rad, needs [gravity])
-L_B = [0.0, 0.0, 0.0]                 # optional constant external torque about B, B components, N m
-F_N = [0.0, 0.0, 0.0]                 # optional constant external force applied at point B of the hub, N components, N
-
-[[effector]]
-type = "spinning_bodies"              # the N-DOF sequential spinning-body effector
-name = "arm"                          # unique per scenario
-
-[[effector.body]]                     # body 1, then body 2, ... in chain order
-mass = 50.0                           # kg, >= 0 (0 makes a massless intermediate axis of a multi-DOF joint)
-I_Sc_S = [[38.625, 0, 0], [0, 0.375, 0], [0, 0, 38.625]]  # about Sc, S components; symmetric positive semidefinite
-r_ScS_S = [0.0, 1.5, 0.0]             # m, center of mass Sc relative to hinge point S, S components
-r_SP_P = [0.0, 1.5, 2.7]              # m, hinge point S relative to the parent's hinge point (B for body 1), parent components
-dcm_S0P = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]  # proper orthonormal (det +1)
-s_hat_S = [1.0, 0.0, 0.0]             # unit spin axis, S components
-theta = 0.0                           # rad, initial
-theta_dot = 0.0                       # rad/s, initial
-k = 500.0                             # N m/rad, >= 0, default 0
-c = 100.0                             # N m s/rad, >= 0, default 0
-u_motor = 0.0                         # N m, constant, default 0
-theta_ref = 0.0                       # rad, default 0
-theta_dot_ref = 0.0                   # rad/s, default 0
-'''
+# The example of docs/scenario-format.md, read from it (comments included).
+SPEC_EXAMPLE = re.search(r"## Example\n\n```toml\n(.*?)```", (Path(__file__).resolve().parents[1]
+                         / "docs" / "scenario-format.md").read_text(encoding="utf-8"), re.S).group(1)
 
 BASE = '''name = "loader test"
 
@@ -137,7 +95,7 @@ def edit(text: str, *changes) -> str:
     return text
 
 
-# (id, edits, where, message fragment): one per check of the spec and of docs/scenario-extensions.md
+# (id, edits, where, message fragment): one per check of docs/scenario-format.md
 BAD = [
     ("zero-length axis", [("s_hat_S = [0.0, 0.0, 1.0]", "s_hat_S = [0.0, 0.0, 0.0]")],
      "arm.body[2].s_hat_S", "axis has zero length"),

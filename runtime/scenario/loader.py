@@ -1,5 +1,4 @@
-"""Scenario file (TOML, the scenario format plus ``docs/scenario-extensions.md``)
-to a ``Scenario``.
+"""Scenario file (TOML, docs/scenario-format.md) to a ``Scenario``.
 
 A thin layer: it checks types and keys (an unknown key is an error) and hands
 the values to the dataclasses, which check the physics.  Every error is one
@@ -10,6 +9,10 @@ Effector types other than ``spinning_bodies`` come from
 function ``read(table: Table) -> Chain | (Chain, profiles)`` that reads its
 keys through ``scenario.tables.Table`` (so it gets the same checks and
 messages), ``profiles`` mapping DOF names to profiles.
+
+``SCHEMA`` is every key the loader accepts, table by table (each reader
+declares its keys; ``Table`` refuses to read an undeclared one), the tree
+docs/scenario-format.md documents.
 """
 
 from __future__ import annotations
@@ -24,8 +27,23 @@ from ..errors import within
 from . import CenterOfMass, Gravity, HubState, Loads, PointB, Scenario, Simulation
 from .controller import MrpPD
 from .orbit import Orbit
-from .readers import EFFECTOR_TYPES
-from .tables import Table, hinge_inputs
+from .readers import EFFECTOR_KEYS, EFFECTOR_TYPES
+from .tables import Keys, Table, hinge_inputs
+
+# -- the keys the loader's own readers read ------------------------------------
+
+SIMULATION = Keys("[simulation]", ("duration", "dt", "integrator", "output_dt", "rtol", "atol"))
+GRAVITY = Keys("[gravity]", ("mu",))
+ORBIT = Keys("[hub.orbit]", ("a", "e", "i", "raan", "argp", "f"))
+CONTROLLER = Keys("[hub.controller]", ("type", "sigma_RN", "K", "P", "T", "xi", "period"))
+HUB = Keys("[hub]", ("mass", "I_Bc_B", "r_BcB_B", "sigma_BN", "omega_BN_B", "r_BN_N", "v_BN_N",
+                     "r_CN_N", "v_CN_N", "L_B", "F_N"),
+           tables={"orbit": ORBIT, "controller": CONTROLLER})
+# every effector type's keys: readers.EFFECTOR_KEYS itself, so a type
+# registered there later is part of the schema too
+EFFECTOR = Keys("[[effector]]", ("name", "type"), types=EFFECTOR_KEYS)
+SCHEMA = Keys("Top level", ("name",), tables={
+    "simulation": SIMULATION, "gravity": GRAVITY, "hub": HUB, "effector": EFFECTOR})
 
 # -- file -> dataclasses -----------------------------------------------------
 
@@ -45,7 +63,7 @@ def load(path) -> Scenario:
 
 
 def from_dict(data: dict) -> Scenario:
-    top = Table(data, "")
+    top = Table(data, "", SCHEMA)
     name = top.string("name", "")
     sim = top.table("simulation")
     if sim is None:
@@ -131,19 +149,20 @@ def _hub(t: Table):
 
 def _effector(data: dict, k: int):
     where = f"effector[{k}]"
-    t = Table(data, where)
+    t = Table(data, where, EFFECTOR)
     name = t.string("name")
     if not name:
         raise ModelError(t.key("name"), "must be a non-empty string")
     t.where = name  # from here on the effector's tables are named after it
     kind = t.string("type")
+    t.keys = t.keys.variant(kind)
     if kind == "spinning_bodies":
         bodies, profiles = [], {}
         rows = t.tables("body")
         if not rows:
             raise ModelError(f"{name}.body", "a chain needs at least one [[effector.body]]")
         for i, row in enumerate(rows, start=1):
-            body, profile = _body(Table(row, f"{name}.body[{i}]"))
+            body, profile = _body(Table(row, f"{name}.body[{i}]", t.keys.table("body")))
             bodies.append(body)
             if profile is not None:
                 profiles[body.where] = profile

@@ -3,7 +3,8 @@
 ``EFFECTOR_TYPES`` maps a ``[[effector]]`` ``type`` to its reader (the
 loader handles ``spinning_bodies`` itself).  Each reader takes the effector's
 ``Table`` (named after the effector, its ``type`` and ``name`` already read),
-reads its keys through it (so an unknown key, a wrong type or a missing key
+reads its keys through it (each type declares them in ``EFFECTOR_KEYS``, the
+schema docs/scenario-format.md documents) (so an unknown key, a wrong type or a missing key
 is the loader's one clear error), calls the component's builder in
 ``kanechain.components`` and returns (Chain, {dof name: profile}).  Register
 a new type by adding a reader to ``EFFECTOR_TYPES`` before loading
@@ -15,12 +16,18 @@ from __future__ import annotations
 from ..components import (EYE3, ZERO3, ZERO33, Axis, Gimbal, Link, Panel, Wheel, dual_hinged_panel,
                           flexible_panel, hinged_panel, reaction_wheel, robotic_arm, vscmg)
 from ..derivation.model import Actuator, ModelError
-from .tables import dof_name, read_hinge, subtable, subtables
+from .tables import HINGE, Keys, dof_name, read_hinge, subtable, subtables
+
+# -- the keys each type reads (docs/scenario-format.md, "Component effector types")
+
+WHEEL = ("mass", "J_s", "J_t", "com_offset", "product_of_inertia")
+PANEL = ("mass", "I_Sc_S", "d")
+ACTUATOR = tuple(Actuator.__dataclass_fields__)  # read by _read_actuator, optionally prefixed
 
 
 def _read_actuator(t, prefix: str = "") -> Actuator | None:
     """The motor-limit and friction keys ``<prefix>u_max`` etc. of table t
-    (docs/components.md, "Motor limits and friction"); None when it has none."""
+    (docs/components.md, "Motor limits and friction"; keys ACTUATOR); None when it has none."""
     kw = {name: t.number(prefix + name, None) for name in Actuator.__dataclass_fields__}
     if all(v is None for v in kw.values()):
         return None
@@ -119,6 +126,37 @@ def _file_flexible_panel(t):
         kw[key] = t.number_or_numbers(key, 0.0)
     return flexible_panel(t.where, **kw), {}
 
+
+def _type(kind: str) -> str:
+    return f'[[effector]] type = "{kind}"'
+
+
+# one body of the general chain (read by loader._body)
+BODY = Keys("[[effector.body]]", ("mass", "I_Sc_S", "r_ScS_S", "r_SP_P", "s_hat_S", "dcm_S0P"),
+            groups=(HINGE,))
+
+# type name -> the keys its reader reads, beside the effector's own type and name
+EFFECTOR_KEYS = {
+    "spinning_bodies": Keys(_type("spinning_bodies"), tables={"body": BODY}),  # loader._effector
+    "reaction_wheel": Keys(_type("reaction_wheel"),
+                           (*WHEEL, "spin_axis_B", "r_WB_B", "transverse_axis_B", *ACTUATOR),
+                           groups=(HINGE,)),
+    "hinged_panel": Keys(_type("hinged_panel"), (*PANEL, "r_HB_B", "dcm_HB"), groups=(HINGE,)),
+    "dual_hinged_panel": Keys(_type("dual_hinged_panel"), ("l1", "r_H1B_B", "dcm_H1B"), tables={
+        "panel": Keys("[[effector.panel]]", PANEL, groups=(HINGE,))}),
+    "vscmg": Keys(_type("vscmg"), (
+        "r_GB_B", "gimbal_axis_B", "spin_axis_B",
+        *(f"{part}_{key}" for part in ("wheel", "gimbal") for key in ACTUATOR)), tables={
+            "gimbal": Keys("[effector.gimbal]", ("mass", "I_Sc_S", "r_ScS_S"), groups=(HINGE,)),
+            "wheel": Keys("[effector.wheel]", (*WHEEL, "r_WG_G"), groups=(HINGE,))}),
+    "robotic_arm": Keys(_type("robotic_arm"), tables={
+        "link": Keys("[[effector.link]]", ("mass", "I_Sc_S", "r_ScS_S", "r_SP_P", "dcm_S0P"), tables={
+            "axis": Keys("[[effector.link.axis]]", ("s_hat_S",), groups=(HINGE,))})}),
+    "flexible_panel": Keys(_type("flexible_panel"), (
+        "length", "width", "thickness", "mass", "n_subpanels", "r_HB_B", "dcm_HB",
+        "k_bending", "c_bending", "k_torsion", "c_torsion",
+        "theta_bending", "theta_dot_bending", "theta_torsion", "theta_dot_torsion")),
+}
 
 # type name -> reader; the loader's hook (docs/components-hook.md)
 EFFECTOR_TYPES = {

@@ -1,12 +1,17 @@
-"""Reading a scenario file's tables: ``Table`` (one TOML table, every read
-type-checked, unknown keys rejected) and the readers every effector type
-shares, of one DOF's hinge inputs and of a ``[profile]`` table.
+"""Reading a scenario file's tables: ``Keys`` (what one table accepts, as
+its reader declares it), ``Table`` (one TOML table, every read type-checked
+against those keys, unknown keys rejected) and the readers every effector
+type shares, of one DOF's hinge inputs and of a ``[profile]`` table.
 
 Every error is one ``ModelError`` naming the table and the key; the loader
-adds the file.
+adds the file.  The declared keys are the schema that docs/scenario-format.md
+documents: ``loader.SCHEMA`` is its root, and tests/test_format_reference.py
+walks it and fails on any key the reference does not list.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -16,16 +21,78 @@ from .profiles import KINDS as PROFILE_KINDS
 from .profiles import check_profile_on
 
 _MISSING = object()
+REFERENCE = "docs/scenario-format.md"
+
+
+@dataclass(frozen=True)
+class Keys:
+    """The keys one table of a scenario file accepts, declared by its reader.
+
+    ``heading`` is the table's section in docs/scenario-format.md; ``keys``
+    its values; ``tables`` its sub-tables (``[key]`` or ``[[key]]``) by key;
+    ``groups`` sets of keys shared by several tables (the hinge keys), each
+    documented once under its own heading; ``types`` the keys added by each
+    value of the table's ``type`` (effector types, profile types), which
+    ``variant`` merges in once the reader knows the type."""
+
+    heading: str
+    keys: tuple[str, ...] = ()
+    tables: dict = field(default_factory=dict)
+    groups: tuple["Keys", ...] = ()
+    types: dict = field(default_factory=dict)
+
+    def all_keys(self) -> tuple[str, ...]:
+        own = (*self.keys, *self.tables)
+        return own + tuple(k for g in self.groups for k in g.all_keys() if k not in own)
+
+    def accepts(self, key: str) -> bool:
+        return key in self.all_keys()
+
+    def table(self, key: str) -> "Keys":
+        for node in (self, *self.groups):
+            if key in node.tables:
+                return node.tables[key]
+        return UNDECLARED
+
+    def variant(self, kind: str) -> "Keys":
+        """These keys plus those of ``type = kind`` (UNDECLARED for a type that
+        declares none, e.g. one registered by a user)."""
+        v = self.types.get(kind)
+        if v is None:
+            return UNDECLARED
+        return Keys(v.heading, (*self.keys, *v.keys), {**self.tables, **v.tables},
+                    (*self.groups, *v.groups))
+
+
+class _Undeclared(Keys):
+    """The keys of a table whose reader declares none: every read is allowed."""
+
+    def accepts(self, key: str) -> bool:
+        return True
+
+    def table(self, key: str) -> Keys:
+        return self
+
+    def variant(self, kind: str) -> Keys:
+        return self
+
+
+UNDECLARED = _Undeclared("")
+
+
+class UndeclaredKeyError(RuntimeError):
+    """A reader read a key its ``Keys`` do not declare: a bug in the reader
+    (never the user's input), caught by any test that loads that table."""
 
 
 class Table:
     """One TOML table with its dotted name; every read is type-checked and
     ``finish()`` rejects the keys nobody read."""
 
-    def __init__(self, data, where: str):
+    def __init__(self, data, where: str, keys: Keys = UNDECLARED):
         if not isinstance(data, dict):
             raise ModelError(where, f"expected a table, got {_kind(data)}")
-        self.data, self.where, self.read = data, where, set()
+        self.data, self.where, self.read, self.keys = data, where, set(), keys
 
     def key(self, key: str) -> str:
         return f"{self.where}.{key}" if self.where else key
@@ -33,12 +100,22 @@ class Table:
     def has(self, key: str) -> bool:
         return key in self.data
 
+    def see(self) -> str:
+        """Where the reference documents this table, for error messages."""
+        return f"see {self.keys.heading} in {REFERENCE}" if self.keys.heading else f"see {REFERENCE}"
+
     def _get(self, key, default):
+        if not self.keys.accepts(key):
+            raise UndeclaredKeyError(
+                f"the reader of {self.keys.heading} reads {key!r}, which its Keys do not declare: "
+                f"add {key!r} to that Keys (runtime/scenario/loader.py, readers.py or tables.py) "
+                f"and document it "
+                f"under {self.keys.heading} in {REFERENCE}")
         self.read.add(key)
         if key in self.data:
             return self.data[key]
         if default is _MISSING:
-            raise ModelError(self.key(key), "missing required key")
+            raise ModelError(self.key(key), f"missing required key ({self.see()})")
         return default
 
     def _typed(self, key, default, ok, expected: str, convert, shown=None):
@@ -86,7 +163,7 @@ class Table:
     def table(self, key: str, where: str | None = None) -> "Table | None":
         """Sub-table, or None when absent."""
         v = self._get(key, None)
-        return None if v is None else Table(v, where or self.key(key))
+        return None if v is None else Table(v, where or self.key(key), self.keys.table(key))
 
     def tables(self, key: str) -> list[dict]:
         """Array of tables (``[[key]]``), possibly empty."""
@@ -98,8 +175,8 @@ class Table:
     def finish(self) -> None:
         unknown = [k for k in self.data if k not in self.read]
         if unknown:
-            known = ", ".join(sorted(self.read))
-            raise ModelError(self.key(unknown[0]), f"unknown key (known here: {known})")
+            known = ", ".join(sorted(self.keys.all_keys() or self.read))
+            raise ModelError(self.key(unknown[0]), f"unknown key (known here: {known}; {self.see()})")
 
 
 def _is_number(x) -> bool:
@@ -146,12 +223,20 @@ PROFILE_KEYS = {
 }
 PROFILE_OPTIONAL = {"theta_0": None, "t_start": 0.0, "theta_ref": 0.0}
 
+# [...profile]: its type, then that type's keys
+PROFILE = Keys("[...profile]", ("type",), types={
+    kind: Keys(f'[...profile] type = "{kind}"', keys) for kind, keys in PROFILE_KEYS.items()})
+
+# the hinge keys of every table that holds one DOF (read by hinge_inputs)
+HINGE = Keys("Hinge keys", (*HINGE_NUMBERS, "locked"), tables={"profile": PROFILE})
+
 
 def profile_from_table(p: Table):
     kind = p.string("type")
     if kind not in PROFILE_KINDS:
         raise ModelError(p.key("type"), f"unknown profile type {kind!r} "
                                         f"(known: {', '.join(PROFILE_KINDS)})")
+    p.keys = p.keys.variant(kind)
     kw = {key: p.number(key, PROFILE_OPTIONAL.get(key, _MISSING)) for key in PROFILE_KEYS[kind]}
     p.finish()
     with within(p.where):
@@ -182,7 +267,8 @@ def subtable(t, key: str):
 
 def subtables(t, key: str):
     """An array of tables ``[[key]]`` as loader Tables named ``effector.key[i]``."""
-    return [Table(row, f"{t.where}.{key}[{i}]") for i, row in enumerate(t.tables(key), start=1)]
+    keys = t.keys.table(key)
+    return [Table(row, f"{t.where}.{key}[{i}]", keys) for i, row in enumerate(t.tables(key), start=1)]
 
 
 def dof_name(t, index: int) -> str:

@@ -1,6 +1,6 @@
-"""Trajectory files (``.npz``, spec "Trajectory file" plus the added keys of
-``docs/scenario-extensions.md``), written atomically: a temporary file in
-the target's folder, renamed over the target only when complete."""
+"""Trajectory files (``.npz``, docs/scenario-format.md "Trajectory file"),
+written atomically: a temporary file in the target's folder, renamed over
+the target only when complete."""
 
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ class Trajectory:
     H_orb_N: np.ndarray
     E_rot: np.ndarray
     H_rot_N: np.ndarray
-    # added keys (docs/scenario-extensions.md)
+    # keys added to the first format's (docs/scenario-format.md)
     name: str = ""
     m_sc: float = 0.0
     mu: float = 0.0

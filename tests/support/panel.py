@@ -8,7 +8,7 @@ then the subpanel itself twisting about y.  The hub is the Basilisk example's
 which the subpanel is.
 
 ``panel_scenario_toml`` writes the same model as a scenario file (format of
-``shared/spec/scenario-format.md``), so ``kanechain run`` and the Basilisk
+``docs/scenario-format.md``), so ``kanechain run`` and the Basilisk
 script read one file.
 """
 
