@@ -1,4 +1,4 @@
-"""The ``kanechain`` command: run, verify and plot scenarios.
+"""The ``kanechain`` command: run, verify and plot scenarios, and their structural modes.
 
 Exit status: 0 success; 1 the integration failed or ``verify --tol`` found
 a drift above the tolerance; 2 bad input (one line naming file, table, key;

@@ -10,8 +10,11 @@ are its width, length and thickness.  The points come from the one forward
 pass of the chain kinematics (``derivation.model.chain_partials``) at the
 deflected angles, and a free
 hub's part of the mode moves the whole drawing rigidly (B displaced, the
-picture turned by the hub's rotation vector).  The amplitude makes the
-largest hinge deflection ``AMPLITUDE`` rad.
+picture turned by the hub's rotation vector).  The amplitude moves the
+drawing's farthest-moving point (a CoM or box corner) by
+``REACH`` times the drawing's size at rest (its largest distance from B),
+or turns a body by ``TURN``, whichever is smaller: a fixed angle per hinge
+would curl a finely lumped panel into a circle.
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ from ..scenario import Scenario
 from .modes import Modes
 from .plotting import finish, pyplot
 
-AMPLITUDE = 0.35   # rad, the largest hinge deflection drawn (20 deg)
+REACH = 0.2        # the largest point displacement drawn, relative to the drawing's size
+TURN = 0.25        # rad, the largest rotation of a body drawn (the mode stays visibly linear)
 MAX_DRAWN = 12     # figures for at most the first (slowest) this many modes
 VIEWS = (("y", "z", "seen from +x"), ("x", "z", "seen from -y"), ("x", "y", "seen from +z"))
 AXIS = {"x": 0, "y": 1, "z": 2}
@@ -53,9 +57,37 @@ def chain_points(scenario: Scenario, theta) -> list[tuple[np.ndarray, np.ndarray
     return out
 
 
-def _deflected(scenario: Scenario, modes: Modes, r: int, sign: float, dofs):
-    """The drawing's points with the mode's real part times sign * amplitude added."""
-    x = sign * AMPLITUDE * modes.shapes[r].real
+def amplitude(scenario: Scenario, modes: Modes, r: int, dofs) -> float:
+    """The multiple of the mode's real part that moves the farthest-moving
+    point (a CoM or box corner) by REACH times the drawing's size at rest,
+    or turns a body by TURN if that is smaller.  Displacements and turns are
+    the mode's linear ones, from the partial velocities: body j turns by
+    W_j x + phi and its point p moves by V_j x + (W_j x) x (p - r_Sc_j)
+    + x_B + phi x p (phi, x_B: a free hub's part)."""
+    x = modes.shapes[r].real
+    theta = np.array([b.hinge.theta for b in scenario.bodies()])
+    angles = np.zeros(len(theta))
+    angles[list(dofs)] = x[modes.n_hub:]
+    x_B, phi = (x[0:3], x[3:6]) if modes.n_hub else (np.zeros(3), np.zeros(3))
+    size = reach = turn = 0.0
+    off = scenario.model.offsets
+    for k, chain in enumerate(scenario.model.chains):
+        p = chain_partials(chain, theta[off[k]:off[k + 1]])
+        xk = angles[off[k]:off[k + 1]]
+        for j in np.flatnonzero(p.m > 0.0):
+            pts = box_axes(p.m[j], p.I[j], p.r_Sc[j]).reshape(-1, 3)
+            move = (p.V[j].T @ xk + np.cross(p.W[j].T @ xk, pts - p.r_Sc[j])
+                    + x_B + np.cross(phi, pts))
+            size = max(size, float(np.max(np.linalg.norm(pts, axis=1))))
+            reach = max(reach, float(np.max(np.linalg.norm(move, axis=1))))
+            turn = max(turn, float(np.linalg.norm(p.W[j].T @ xk + phi)))
+    scales = [REACH * size / reach if reach > 0.0 else np.inf, TURN / turn if turn > 0.0 else np.inf]
+    return min(scales) if np.isfinite(min(scales)) else 0.0
+
+
+def _deflected(scenario: Scenario, modes: Modes, r: int, scale: float, dofs):
+    """The drawing's points with the mode's real part times ``scale`` added."""
+    x = scale * modes.shapes[r].real
     theta = np.array([b.hinge.theta for b in scenario.bodies()])
     theta[list(dofs)] += x[modes.n_hub:]
     pts = chain_points(scenario, theta)
@@ -70,7 +102,8 @@ def _deflected(scenario: Scenario, modes: Modes, r: int, sign: float, dofs):
 def mode_figure(scenario: Scenario, modes: Modes, r: int, dofs, path) -> Path:
     plt = pyplot()
     rest = chain_points(scenario, [b.hinge.theta for b in scenario.bodies()])
-    plus, minus = (_deflected(scenario, modes, r, s, dofs) for s in (1.0, -1.0))
+    a = amplitude(scenario, modes, r, dofs)
+    plus, minus = (_deflected(scenario, modes, r, s * a, dofs) for s in (1.0, -1.0))
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.8))
     for ax, (h, v, seen) in zip(axes, VIEWS):
         i, j = AXIS[h], AXIS[v]
@@ -92,7 +125,7 @@ def mode_figure(scenario: Scenario, modes: Modes, r: int, dofs, path) -> Path:
                 ax.plot(com[:, i], com[:, j], "o", mfc="white", mec=color, ms=5, lw=0)
         if modes.n_hub:
             for sign in (1.0, -1.0):
-                b = sign * AMPLITUDE * modes.shapes[r].real[0:3]
+                b = sign * a * modes.shapes[r].real[0:3]
                 ax.plot([b[i]], [b[j]], "ks", mfc="none", ms=7)
         ax.set_xlabel(f"{h} [m] (B frame)")
         ax.set_ylabel(f"{v} [m]")
@@ -103,7 +136,7 @@ def mode_figure(scenario: Scenario, modes: Modes, r: int, dofs, path) -> Path:
     name = f"{scenario.name}: " if scenario.name else ""
     title = (f"{name}mode {r + 1}, omega_n = {modes.omega_n[r]:.5g} rad/s "
              f"({modes.frequency_hz[r]:.5g} Hz), zeta = {modes.zeta[r]:.4g}, hub {modes.hub}\n"
-             f"largest hinge deflection drawn {np.degrees(AMPLITUDE):.0f} deg; "
+             f"drawn with the largest hinge deflection {np.degrees(a * np.max(np.abs(modes.shapes[r].real[modes.n_hub:]))):.3g} deg; "
              "dots: hinge points, open circles: centers of mass, thin crosses: body extents")
     return finish(fig, title, path)
 

@@ -149,7 +149,9 @@ def table(modes: Modes) -> str:
             f"(zero-frequency) left out, hub {modes.hub}"
             + (f", {len(modes.overdamped)} overdamped" if len(modes.overdamped) else ""))
     cols = " ".join(f"{'%' + d:>6}" for d in HUB_DIRECTIONS)
-    lines = [head, f"{'mode':>4} {'omega_n rad/s':>14} {'f Hz':>12} {'zeta':>10} {cols}  largest hinge"]
+    lines = [head]
+    if len(modes.eigenvalues):
+        lines.append(f"{'mode':>4} {'omega_n rad/s':>14} {'f Hz':>12} {'zeta':>10} {cols}  largest hinge")
     for r in range(len(modes.eigenvalues)):
         pct = " ".join(f"{100 * p:6.1f}" for p in modes.participation[r])
         hinge = modes.coordinates[modes.n_hub + int(np.argmax(np.abs(modes.shapes[r, modes.n_hub:])))]
