@@ -13,11 +13,10 @@ import pytest
 
 from kanechain import components as comp
 from kanechain.derivation.model import Actuator, Hub, ModelError, Model
+from kanechain.derivation.samples import random_inertia, random_unit
 from kanechain.scenario import HubState, PointB, Scenario, Simulation, loader
 from kanechain.simulation.integrate import run
 from kanechain.simulation.trajectory import load
-
-from .support.scenarios import random_inertia, random_unit
 
 
 def wheel_scenario(seed: int, actuator, *, u_motor: float, Omega: float, c: float = 0.0,

@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
+from kanechain.derivation import samples
+from kanechain.derivation.model import Body, Chain, Hinge, Model
 from kanechain.derivation.reference import accelerations, energy_momentum, mrp_rate, mrp_to_dcm
 
 from .support.basilisk_model import HubState, Loads, run_basilisk
@@ -15,35 +16,11 @@ from .support.basilisk_model import HubState, Loads, run_basilisk
 
 # ---------------------------------------------------------------- random models
 
-def random_rotation(rng) -> np.ndarray:
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q @ np.diag(np.sign(np.diag(r)))
-    return q if np.linalg.det(q) > 0 else -q
-
-
-def random_inertia(rng, scale: float) -> np.ndarray:
-    """Full tensor of a physical body: principal moments y+z, x+z, x+y of
-    positive second moments x, y, z (so the triangle inequality holds strictly),
-    in a random orientation."""
-    x, y, z = rng.uniform(0.2, 1.0, 3) * scale
-    R = random_rotation(rng)
-    return R @ np.diag([y + z, x + z, x + y]) @ R.T
-
-
-def random_unit(rng) -> np.ndarray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
-
-
-def random_body(rng, where: str, massless: bool = False, inputs: bool = False) -> Body:
-    return Body(
-        mass=0.0 if massless else rng.uniform(5.0, 50.0),
-        I_Sc_S=np.zeros((3, 3)) if massless else random_inertia(rng, rng.uniform(2.0, 20.0)),
-        r_ScS_S=np.zeros(3) if massless else rng.uniform(-1.0, 1.0, 3),
-        r_SP_P=rng.uniform(-1.5, 1.5, 3),
-        s_hat_S=random_unit(rng),
-        dcm_S0P=random_rotation(rng),
-        hinge=Hinge(
+def basilisk_hinge(inputs: bool):
+    """Hinge inputs for ``samples.random_body``: springs always, damping,
+    motor torques and references with ``inputs``."""
+    def draw(rng, body: Body) -> Hinge:
+        return Hinge(
             theta=rng.uniform(-0.6, 0.6),
             theta_dot=rng.uniform(-0.3, 0.3),
             k=rng.uniform(0.0, 40.0),
@@ -51,23 +28,18 @@ def random_body(rng, where: str, massless: bool = False, inputs: bool = False) -
             u_motor=rng.uniform(-2.0, 2.0) if inputs else 0.0,
             theta_ref=rng.uniform(-0.3, 0.3) if inputs else 0.0,
             theta_dot_ref=rng.uniform(-0.1, 0.1) if inputs else 0.0,
-        ),
-        where=where,
-    )
+        )
+    return draw
 
 
 def random_model(seed: int, sizes, inputs: bool = False, massless_first: bool = False) -> Model:
-    rng = np.random.default_rng(seed)
-    hub = Hub(mass=rng.uniform(300.0, 1000.0), I_Bc_B=random_inertia(rng, rng.uniform(100.0, 400.0)),
-              r_BcB_B=rng.uniform(-0.5, 0.5, 3))
-    chains = []
-    for c, n in enumerate(sizes):
-        name = f"chain{c + 1}"
-        bodies = [random_body(rng, f"{name}.body[{i + 1}]",
-                              massless=massless_first and i == 0 and n > 1, inputs=inputs)
-                  for i in range(n)]
-        chains.append(Chain(name, tuple(bodies)))
-    return Model(hub, tuple(chains))
+    """``samples.random_model`` at spacecraft scale; ``massless_first``: the
+    first body of every chain longer than one is massless (Basilisk needs the
+    tip massive)."""
+    massless = {(c, 0) for c, n in enumerate(sizes) if massless_first and n > 1}
+    return samples.random_model(np.random.default_rng(seed), sizes, massless=massless,
+                                hinge=basilisk_hinge(inputs), hub_mass=(300.0, 1000.0),
+                                body_mass=(5.0, 50.0), names=[f"chain{c + 1}" for c in range(len(sizes))])
 
 
 def random_hub_state(seed: int, orbit: bool) -> HubState:
@@ -192,10 +164,10 @@ def test_basilisk_matches_python_rk4(case):
 #
 # The issue's cross-check: the same scenario through Basilisk and through
 # kanechain's compiled RK4 loop at the same step.  Measured over these 20-60 s
-# runs (6000 steps at most): largest difference 1.8e-13 (angles, rates, MRPs;
-# positions and velocities relative), 2e-15 to 2e-13 per case: the ulp-level
+# runs (6000 steps at most): largest difference 9.4e-14 (angles, rates, MRPs;
+# positions and velocities relative), 2e-15 to 1e-13 per case: the ulp-level
 # differences of two implementations grown by the dynamics.  The issue asks
-# <= 1e-9; the tolerance here is 1e-11, fifty times the worst measured figure
+# <= 1e-9; the tolerance here is 1e-11, a hundred times the worst measured figure
 # and still far below what any modelling difference gives (oracle tests above).
 RUNTIME_TOL = 1e-11
 MU_EARTH = 3.986004415e14
@@ -234,7 +206,7 @@ def _runtime_cases():
     return {
         # one body, conservative (springs only), a minute of free drift
         # (this one and the next cross |sigma| = 1: the shadow switch is compared too)
-        "n1-60s": dict(seed=21, sizes=(1,), duration=60.0, inputs=False,
+        "n1-60s": dict(seed=28, sizes=(1,), duration=60.0, inputs=False,
                        translation=PointB([1.0, 2.0, 3.0], [0.1, 0.0, 0.0])),
         # gravity from orbital elements of C, motor torques, dampers, references
         "n4-orbit": dict(seed=22, sizes=(4,), duration=60.0, gravity=True,

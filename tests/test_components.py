@@ -18,6 +18,7 @@ from kanechain import components as comp
 from kanechain.scenario import loader
 from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model, ModelError
 from kanechain.derivation.reference import accelerations, chain_kinematics, energy_momentum, tilde
+from kanechain.derivation.samples import random_inertia, random_rotation, random_unit
 
 BODY_PHYSICS = [f.name for f in dataclasses.fields(Body) if f.name != "where"]
 
@@ -31,25 +32,6 @@ def assert_same_chain(built: Chain, hand: Chain) -> None:
         for key in BODY_PHYSICS:
             va, vb = getattr(a, key), getattr(b, key)
             assert np.array_equal(np.asarray(va), np.asarray(vb)), (i, key, va, vb)
-
-
-def random_rotation(rng) -> np.ndarray:
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q @ np.diag(np.sign(np.diag(r)))
-    return q if np.linalg.det(q) > 0 else -q
-
-
-def random_inertia(rng, scale=1.0) -> np.ndarray:
-    """A full inertia tensor of a physical body (triangle inequality holds)."""
-    a, b = rng.uniform(1.0, 2.0, 2) * scale
-    c = rng.uniform(abs(a - b) + 0.1 * scale, a + b - 0.1 * scale)
-    R = random_rotation(rng)
-    return R @ np.diag([a, b, c]) @ R.T
-
-
-def random_unit(rng) -> np.ndarray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
 
 
 def from_toml(text: str) -> Model:
@@ -217,7 +199,7 @@ def test_reaction_wheel_frame_for_any_axis():
 
 def test_hinged_panel_by_hand():
     rng = np.random.default_rng(3)
-    I, dcm, r = random_inertia(rng), random_rotation(rng), rng.normal(size=3)
+    I, dcm, r = random_inertia(rng, 1.0), random_rotation(rng), rng.normal(size=3)
     panel = comp.Panel(mass=30.0, I_Sc_S=I, d=1.2, k=50.0, c=2.0, theta=0.1, theta_ref=0.05)
     built = comp.hinged_panel("sa", panel=panel, r_HB_B=r, dcm_HB=dcm)
     hand = Chain("sa", (Body(30.0, I, [-1.2, 0, 0], r, [0, 1, 0], dcm_S0P=dcm,
@@ -227,7 +209,7 @@ def test_hinged_panel_by_hand():
 
 def test_dual_hinged_panel_by_hand():
     rng = np.random.default_rng(4)
-    I1, I2, dcm, r = random_inertia(rng), random_inertia(rng), random_rotation(rng), rng.normal(size=3)
+    I1, I2, dcm, r = random_inertia(rng, 1.0), random_inertia(rng, 1.0), random_rotation(rng), rng.normal(size=3)
     p1 = comp.Panel(mass=30.0, I_Sc_S=I1, d=1.0, k=50.0, c=2.0)
     p2 = comp.Panel(mass=20.0, I_Sc_S=I2, d=0.8, k=40.0, c=1.0, theta_dot=0.01)
     built = comp.dual_hinged_panel("sa", panels=[p1, p2], l1=2.0, r_H1B_B=r, dcm_H1B=dcm)
@@ -274,7 +256,7 @@ def test_robotic_arm_joints_of_one_to_three_axes():
     rng = np.random.default_rng(5)
     links, hand = [], []
     for nax in (1, 2, 3):
-        I, r_c, r_j, dcm = random_inertia(rng), rng.normal(size=3), rng.normal(size=3), random_rotation(rng)
+        I, r_c, r_j, dcm = random_inertia(rng, 1.0), rng.normal(size=3), rng.normal(size=3), random_rotation(rng)
         axes = [random_unit(rng) for _ in range(nax)]
         ks = rng.uniform(1, 10, nax)
         links.append(comp.Link(mass=7.0, I_Sc_S=I, r_ScS_S=r_c, r_SP_P=r_j, dcm_S0P=dcm,

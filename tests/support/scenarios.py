@@ -1,16 +1,15 @@
-"""Random general scenarios for tests and benchmarks (seeded).
-
-"General" as the developers' guide asks: random unit axes, centers of mass
-not orthogonal to the axes, full inertia tensors (random principal axes),
-a hub center of mass off B, nonzero rates.  Inertias come from random second
-moments (a, b, c > 0 give principal moments b+c, a+c, a+b), so every tensor
-obeys the triangle inequality like a real body.
+"""Random general scenarios for the tests (seeded), over the one random
+model generator ``derivation.samples`` ("general" as the developers' guide
+asks: random unit axes, centers of mass not orthogonal to the axes, full
+inertia tensors, a hub center of mass off B, nonzero rates), and
+``fuse_locked``, the rigid body a locked chain must move like.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from kanechain.derivation import samples
 from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 from kanechain.derivation.reference import prv_dcm, tilde
 from kanechain.scenario import Gravity, HubState, Loads, PointB, Scenario, Simulation
@@ -19,53 +18,30 @@ from kanechain.scenario.orbit import Orbit
 MU_EARTH = 3.986004415e14
 
 
-def random_rotation(rng) -> np.ndarray:
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q @ np.diag(np.sign(np.diag(r)))
-    return q if np.linalg.det(q) > 0 else -q
-
-
-def random_unit(rng) -> np.ndarray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
-
-
-def random_inertia(rng, scale: float) -> np.ndarray:
-    a, b, c = rng.uniform(0.2, 1.0, 3) * scale
-    R = random_rotation(rng)
-    I = R @ np.diag([b + c, a + c, a + b]) @ R.T
-    return 0.5 * (I + I.T)
-
-
-def random_body(rng, where: str, *, spring: bool = True, inputs: bool = False) -> Body:
-    """A body with full inertia, a CoM off its hinge in a general direction,
-    a random axis and zero-angle orientation, nonzero angle and rate.
-    ``inputs`` adds damping, a motor torque and references (not conservative)."""
-    mass = rng.uniform(2.0, 20.0)
-    s_hat = random_unit(rng)
-    I = random_inertia(rng, mass * 0.3)
-    r_Sc = rng.uniform(-1.0, 1.0, 3)
-    kw = dict(theta=rng.uniform(-1.0, 1.0), theta_dot=rng.uniform(-0.5, 0.5))
-    # stiffness near the hinge's own inertia keeps the modes near 1 rad/s
-    I_axis = float(s_hat @ (I - mass * tilde(r_Sc) @ tilde(r_Sc)) @ s_hat)
-    if spring:
-        kw.update(k=rng.uniform(0.2, 1.0) * I_axis, theta_ref=rng.uniform(-0.5, 0.5))
-    if inputs:
-        kw.update(c=rng.uniform(0.1, 0.5) * I_axis, u_motor=rng.uniform(-1.0, 1.0),
-                  theta_dot_ref=rng.uniform(-0.1, 0.1))
-    return Body(mass=mass, I_Sc_S=I, r_ScS_S=r_Sc, r_SP_P=rng.uniform(-1.5, 1.5, 3),
-                s_hat_S=s_hat, dcm_S0P=random_rotation(rng), where=where, hinge=Hinge(**kw))
+def spring_hinge(*, spring: bool = True, inputs: bool = False):
+    """Hinge inputs for ``samples.random_body``: a nonzero angle and rate;
+    ``spring`` a stiffness near the hinge's own inertia (modes near 1 rad/s)
+    and a reference angle; ``inputs`` damping, a motor torque and a reference
+    rate too (not conservative)."""
+    def draw(rng, body: Body) -> Hinge:
+        kw = dict(theta=rng.uniform(-1.0, 1.0), theta_dot=rng.uniform(-0.5, 0.5))
+        s, r = body.s_hat_S, body.r_ScS_S
+        I_axis = float(s @ (body.I_Sc_S - body.mass * tilde(r) @ tilde(r)) @ s)
+        if spring:
+            kw.update(k=rng.uniform(0.2, 1.0) * I_axis, theta_ref=rng.uniform(-0.5, 0.5))
+        if inputs:
+            kw.update(c=rng.uniform(0.1, 0.5) * I_axis, u_motor=rng.uniform(-1.0, 1.0),
+                      theta_dot_ref=rng.uniform(-0.1, 0.1))
+        return Hinge(**kw)
+    return draw
 
 
 def random_model(rng, sizes, *, spring: bool = True, inputs: bool = False) -> Model:
-    hub = Hub(mass=rng.uniform(200.0, 800.0), I_Bc_B=random_inertia(rng, 300.0),
-              r_BcB_B=rng.uniform(-0.5, 0.5, 3))
-    chains = []
-    for k, n in enumerate(sizes):
-        name = f"chain{k + 1}"
-        chains.append(Chain(name, [random_body(rng, f"{name}.body[{i + 1}]", spring=spring,
-                                               inputs=inputs) for i in range(n)]))
-    return Model(hub, chains)
+    """``samples.random_model`` at spacecraft scale (a 200-800 kg hub, 2-20 kg
+    bodies) with ``spring_hinge`` inputs; chains chain1, chain2, ..."""
+    return samples.random_model(rng, sizes, hinge=spring_hinge(spring=spring, inputs=inputs),
+                                hub_mass=(200.0, 800.0), body_mass=(2.0, 20.0),
+                                names=[f"chain{k + 1}" for k in range(len(sizes))])
 
 
 def random_scenario(seed: int, sizes, *, gravity: bool, duration: float = 1.0, dt: float = 1e-4,
