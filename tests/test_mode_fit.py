@@ -56,6 +56,21 @@ def test_fitted_panel_has_the_target_modes(n, m, seed):
     assert len(fit.k) == m and np.all(fit.k > 0) and np.all(fit.c > 0)
 
 
+# a uniform cantilever beam's first bending frequencies (1.875^2 : 4.694^2 : 7.855^2), all
+# modes damped alike: what a finite-element model typically gives
+BEAM = (1.0, 6.267, 17.547)
+
+
+@pytest.mark.parametrize("n,m", [(5, 2), (16, 3)])
+def test_equal_damping_ratios_of_a_beam_are_reached(n, m):
+    targets = [(0.2 * r, 0.005) for r in BEAM[:m]]
+    chain, fit = mode_fit.fitted_flexible_panel("panel", n_subpanels=n, bending_modes=targets,
+                                                k_bending=400.0, c_bending=80.0, **PANEL)
+    w, z = bending_modes(chain)
+    np.testing.assert_allclose(w[:m], [t[0] for t in targets], rtol=1e-6)
+    np.testing.assert_allclose(z[:m], [t[1] for t in targets], rtol=1e-6)
+
+
 def test_generator_writes_the_fitted_scenario(tmp_path, capsys):
     targets = reachable_targets(5, 3, 7)
     out = tmp_path / "panel.toml"
@@ -75,7 +90,8 @@ def test_generator_writes_the_fitted_scenario(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("modes,says", [
-    ([("0.0327726", "0.005"), ("0.2", "0.005")], "out of reach"),   # zeta falling with omega
+    # equal damping ratios for the first three: needs a hinge damping only the first mode
+    ([("0.0318", "0.005"), ("0.1993", "0.005"), ("0.558", "0.005")], "out of reach"),
     ([("0.2", "0.01"), ("0.1", "0.01")], "must increase"),
     ([("0.1", "1.5")], "damping ratio"),
     ([("0.1", "0.01")] * 4, "1 to 3"),

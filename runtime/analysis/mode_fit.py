@@ -2,11 +2,11 @@
 
 Given the first m (1 to 3) target modes of a family (a panel's bending
 modes, from a finite-element model or a test: natural frequency and damping
-ratio each), split the family's hinges into m consecutive groups (root to
-tip) with one spring k_g and one damper c_g each, and solve the 2m equations
-omega_r / omega_r* - 1 = 0, zeta_r / zeta_r* - 1 = 0 for the 2m unknowns
-log k_g, log c_g (logarithms keep them positive) with
-``scipy.optimize.least_squares``.  The Jacobian is analytic: the eigenvalue
+ratio each), find m springs (one per consecutive group of the family's
+hinges, root to tip) and m dampers (on the hinges where damping reaches the
+targets, ``fit_hinges``) so that omega_r / omega_r* - 1 = 0 and
+zeta_r / zeta_r* - 1 = 0, with ``scipy.optimize.least_squares`` on log k and
+log c (positive by construction).  The Jacobian is analytic: the eigenvalue
 sensitivities of ``modes.solve`` (d lambda / d k_i, d lambda / d c_i) summed
 over each group, through omega = |lambda| and zeta = -Re lambda / |lambda|.
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, nnls
 
 from ..components import flexible_panel
 from ..derivation.model import Chain, Hub, Model, ModelError
@@ -43,23 +43,26 @@ class Target:
 
 @dataclass(frozen=True)
 class Fit:
-    """Per group the spring and damper found, the group's hinge coordinates,
-    the family's fitted modes and the largest relative residual."""
+    """The springs found per spring group, the dampers per damper group (each
+    a tuple of the family's hinge coordinates), the family's fitted modes and
+    the largest relative residual."""
 
     k: np.ndarray
     c: np.ndarray
-    groups: tuple[tuple[int, ...], ...]
+    spring_groups: tuple[tuple[int, ...], ...]
+    damper_groups: tuple[tuple[int, ...], ...]
     omega_n: np.ndarray
     zeta: np.ndarray
     residual: float
     evaluations: int
 
     def per_hinge(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """k and c of each of the family's n hinges, in family order."""
+        """k and c of each of n hinge coordinates (zero outside the groups)."""
         k, c = np.zeros(n), np.zeros(n)
-        for g, members in enumerate(self.groups):
-            k[list(members)] = self.k[g]
-            c[list(members)] = self.c[g]
+        for value, members in zip(self.k, self.spring_groups):
+            k[list(members)] = value
+        for value, members in zip(self.c, self.damper_groups):
+            c[list(members)] = value
         return k, c
 
 
@@ -87,75 +90,131 @@ def family_modes(system: SecondOrderSystem, modes: modal.Modes, family) -> np.nd
     return np.flatnonzero(share > 0.5)
 
 
+def _strain_shares(system: SecondOrderSystem, modes: modal.Modes, picked, family) -> np.ndarray:
+    """e[r, i]: the share of mode r's strain energy in family hinge i."""
+    k = np.diag(system.K)[system.hinges][list(family)]
+    e = k[None, :] * np.abs(modes.shapes[picked][:, system.n_hub + np.array(family)]) ** 2
+    return e / e.sum(axis=1, keepdims=True)
+
+
+class _Problem:
+    """The family's first m modes as functions of log k and log c of the
+    spring and damper groups; the residuals are relative, omega_n first."""
+
+    def __init__(self, system, family, w_t, z_t, springs, dampers):
+        self.system, self.family, self.w_t, self.z_t = system, list(family), w_t, z_t
+        self.springs, self.dampers = springs, dampers
+        self.m = len(w_t)
+
+    def assembled(self, p) -> SecondOrderSystem:
+        h, s = self.system.n_hub, self.system
+        K, C = s.K.copy(), s.C.copy()
+        for i in self.family:          # the family's dampers are the groups' or none
+            C[h + i, h + i] = 0.0
+        for g, members in enumerate(self.springs):
+            for i in members:
+                K[h + i, h + i] = np.exp(p[g])
+        for g, members in enumerate(self.dampers or ()):
+            for i in members:
+                C[h + i, h + i] = np.exp(p[len(self.springs) + g])
+        return replace(s, K=K, C=C)
+
+    def evaluate(self, p):
+        s = self.assembled(p)
+        md = modal.solve(s)
+        picked = family_modes(s, md, self.family)[:self.m]
+        if len(picked) < self.m:
+            raise ModelError("targets", f"the model has only {len(picked)} oscillatory modes of "
+                                        f"this family at these springs, {self.m} asked for")
+        return s, md, picked
+
+    def residuals(self, p) -> np.ndarray:
+        _, md, picked = self.evaluate(p)
+        r = [md.omega_n[picked] / self.w_t - 1.0]
+        if self.dampers is not None:
+            r.append(md.zeta[picked] / self.z_t - 1.0)
+        return np.concatenate(r)
+
+    def jacobian(self, p) -> np.ndarray:
+        _, md, picked = self.evaluate(p)
+        lam, w, z = md.eigenvalues[picked], md.omega_n[picked], md.zeta[picked]
+        cols = [(g, md.dlambda_dk) for g in range(len(self.springs))]
+        cols += [(len(self.springs) + g, md.dlambda_dc) for g in range(len(self.dampers or ()))]
+        groups = list(self.springs) + list(self.dampers or ())
+        J = np.zeros((len(self.residuals(p)), len(p)))
+        for (col, d), members in zip(cols, groups):
+            # d lambda / d log p = p * sum over the group's hinges of d lambda / d p_i
+            dlam = np.exp(p[col]) * d[picked][:, list(members)].sum(axis=1)
+            dw = (np.conj(lam) * dlam).real / w            # omega = |lambda|
+            J[:self.m, col] = dw / self.w_t
+            if self.dampers is not None:
+                J[self.m:, col] = (-dlam.real - z * dw) / w / self.z_t   # zeta = -Re(lambda) / omega
+        return J
+
+    def solve(self, p0):
+        # trust-region reflective within e^+-SPAN of the start: a step never leaves
+        # the physical range (exp overflow, or a spring so soft the mode is lost)
+        return least_squares(self.residuals, p0, jac=self.jacobian, method="trf",
+                             bounds=(p0 - SPAN, p0 + SPAN), xtol=XTOL, ftol=XTOL, gtol=XTOL,
+                             max_nfev=200)
+
+
 def fit_hinges(system: SecondOrderSystem, family, targets) -> Fit:
-    """k and c per group of ``family`` (hinge coordinates, root to tip) so
-    that the family's first len(targets) modes are the targets."""
+    """k and c of ``family`` (hinge coordinates, root to tip) so that the
+    family's first len(targets) modes are the targets (module docstring):
+
+    1. springs: m consecutive groups, scaled so the first undamped frequency
+       is the first target, then solved for the m undamped frequencies;
+    2. dampers: for light damping zeta_r / omega_r = 1/2 sum_i (c_i / k_i) e_ri
+       (e_ri: mode r's strain-energy share in hinge i), a linear problem in
+       c_i / k_i >= 0, solved by non-negative least squares; its basic
+       solution names m hinges, each given its own damper (when it names
+       fewer, the dampers are the spring groups instead);
+    3. all 2m together, from there, on the exact eigenvalues."""
     targets = check_targets(targets)
     m = len(targets)
     family = list(family)
     if len(family) < m:
         raise ModelError("targets", f"{m} target modes need at least {m} hinges, got {len(family)}")
-    groups = tuple(tuple(int(i) for i in g) for g in np.array_split(family, m))
+    springs = tuple(tuple(int(i) for i in g) for g in np.array_split(family, m))
     w_t = np.array([t.omega_n for t in targets])
     z_t = np.array([t.zeta for t in targets])
     h = system.n_hub
+    evaluations = 0
 
-    def assembled(p):
-        K, C = system.K.copy(), system.C.copy()
-        for g, members in enumerate(groups):
-            for i in members:
-                K[h + i, h + i] = np.exp(p[g])
-                C[h + i, h + i] = np.exp(p[m + g])
-        return replace(system, K=K, C=C)
-
-    def evaluate(p):
-        s = assembled(p)
-        md = modal.solve(s)
-        picked = family_modes(s, md, family)[:m]
-        if len(picked) < m:
-            raise ModelError("targets", f"the model has only {len(picked)} oscillatory modes of "
-                                        f"this family at these springs, {m} asked for")
-        return md, picked
-
-    def residuals(p):
-        md, picked = evaluate(p)
-        return np.concatenate([md.omega_n[picked] / w_t - 1.0, md.zeta[picked] / z_t - 1.0])
-
-    def jacobian(p):
-        md, picked = evaluate(p)
-        lam, w, z = md.eigenvalues[picked], md.omega_n[picked], md.zeta[picked]
-        J = np.zeros((2 * m, 2 * m))
-        for g, members in enumerate(groups):
-            idx = list(members)
-            for col, d in ((g, md.dlambda_dk), (m + g, md.dlambda_dc)):
-                # d lambda / d log p = p * sum over the group's hinges of d lambda / d p_i
-                dlam = np.exp(p[col]) * d[picked][:, idx].sum(axis=1)
-                dw = (np.conj(lam) * dlam).real / w            # omega = |lambda|
-                dz = (-dlam.real - z * dw) / w                  # zeta = -Re(lambda) / omega
-                J[:m, col] = dw / w_t
-                J[m:, col] = dz / z_t
-        return J
-
-    # start: the family's springs scaled so its first undamped frequency is the
-    # first target, dampers stiffness-proportional for the first damping ratio
     k0 = np.array([system.K[h + i, h + i] for i in family])
     k0 = np.where(k0 > 0.0, k0, 1.0)
-    undamped = replace(system, C=np.zeros_like(system.C))
-    K = system.K.copy()
-    K[np.ix_([h + i for i in family], [h + i for i in family])] = np.diag(k0)
-    first = modal.solve(replace(undamped, K=K))
-    picked = family_modes(replace(undamped, K=K), first, family)
-    scale = (w_t[0] / first.omega_n[picked[0]]) ** 2 if len(picked) else 1.0
-    k_start = np.array([scale * k0[[family.index(i) for i in g]].mean() for g in groups])
-    p0 = np.log(np.concatenate([k_start, 2.0 * z_t[0] / w_t[0] * k_start]))
-    # trust-region reflective within e^+-SPAN of the start: a step never leaves
-    # the physical range (exp overflow, or a spring so soft the mode is lost)
-    sol = least_squares(residuals, p0, jac=jacobian, method="trf", bounds=(p0 - SPAN, p0 + SPAN),
-                        xtol=XTOL, ftol=XTOL, gtol=XTOL, max_nfev=200)
-    md, picked = evaluate(sol.x)
-    res = np.concatenate([md.omega_n[picked] / w_t - 1.0, md.zeta[picked] / z_t - 1.0])
-    return Fit(np.exp(sol.x[:m]), np.exp(sol.x[m:]), groups, md.omega_n[picked],
-               md.zeta[picked], float(np.max(np.abs(res))), int(sol.nfev))
+    stage1 = _Problem(system, family, w_t, z_t, springs, None)
+    start = np.log([k0[[family.index(i) for i in g]].mean() for g in springs])
+    _, md, picked = stage1.evaluate(start)
+    start += 2.0 * np.log(w_t[0] / md.omega_n[picked[0]])
+    sol = stage1.solve(start)
+    evaluations += sol.nfev
+    s, md, picked = stage1.evaluate(sol.x)
+
+    e = _strain_shares(s, md, picked, family)
+    tau, _ = nnls(e, 2.0 * z_t / w_t)
+    chosen = [family[i] for i in np.flatnonzero(tau > 0.0)]
+    tries = []
+    if len(chosen) == m:
+        k_of = {i: float(np.exp(sol.x[g])) for g, members in enumerate(springs) for i in members}
+        c0 = [tau[family.index(i)] * k_of[i] for i in chosen]
+        tries.append((tuple((i,) for i in chosen), np.log(c0)))
+    tries.append((springs, np.log(2.0 * z_t[0] / w_t[0]) + sol.x))
+    best = None
+    for dampers, c_start in tries:
+        problem = _Problem(system, family, w_t, z_t, springs, dampers)
+        joint = problem.solve(np.concatenate([sol.x, c_start]))
+        evaluations += joint.nfev
+        _, md, picked = problem.evaluate(joint.x)
+        res = float(np.max(np.abs(problem.residuals(joint.x))))
+        fit = Fit(np.exp(joint.x[:m]), np.exp(joint.x[m:]), springs, dampers, md.omega_n[picked],
+                  md.zeta[picked], res, evaluations)
+        if best is None or fit.residual < best.residual:
+            best = fit
+        if best.residual <= XTOL * 1e6:
+            break
+    return replace(best, evaluations=evaluations)
 
 
 def fitted_flexible_panel(name: str, *, bending_modes, **panel) -> tuple[Chain, Fit]:
