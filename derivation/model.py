@@ -139,7 +139,7 @@ class Hub:
 
 
 # Motor limits that are off unless > 0, and friction torques that must be >= 0
-ACTUATOR_POSITIVE = ("u_max", "Omega_max", "P_max", "beta_static")
+ACTUATOR_POSITIVE = ("u_max", "Omega_max", "P_max", "beta_static", "Omega_limit_cycle")
 ACTUATOR_NONNEGATIVE = ("u_min", "f_coulomb", "f_static")
 
 
@@ -159,6 +159,9 @@ class Actuator:
     f_coulomb: float | None = None    # N m
     f_static: float | None = None     # N m, Stribeck breakaway torque (with beta_static)
     beta_static: float | None = None  # rad/s, Stribeck speed scale (with f_static)
+    # rad/s, below it friction is a linear ramp: Basilisk's omegaLimitCycle and
+    # its default; a larger one makes the ramp well-posed at a coarse step
+    Omega_limit_cycle: float = 1e-4
 
     def checked(self, where: str, prefix: str = "") -> "Actuator":
         """These parameters as floats, or the ModelError naming

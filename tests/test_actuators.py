@@ -46,6 +46,8 @@ REGIMES = {
     "command inside the deadband": (Actuator(u_min=0.05), 0.03, 10.0, 0.0),
     "Coulomb plus viscous spin-down": (Actuator(f_coulomb=0.01), 0.0, 3.0, 0.002),
     "Coulomb plus viscous spin-down to rest": (Actuator(f_coulomb=0.01), 0.0, 0.3, 0.002),
+    "spin-down to rest, well-posed ramp": (Actuator(f_coulomb=0.01, Omega_limit_cycle=0.01),
+                                           0.0, 0.3, 0.002),
     "Stribeck spin-up from rest": (Actuator(f_coulomb=0.005, f_static=0.01, beta_static=0.05),
                                    0.02, 0.0, 0.001),
     "power limit followed by the speed cut": (Actuator(P_max=1.0, Omega_max=9.0), 0.2, 5.0, 0.0),
@@ -69,8 +71,13 @@ def test_wheel_matches_basilisk(regime):
         assert np.all(ua == 0.1) and np.all(traj.u_command[:, 0] == 0.3)
     elif regime.startswith("command inside"):
         assert np.all(ua == 0.0)
+    elif regime.endswith("well-posed ramp"):
+        assert abs(W[-1]) < 1e-4 and np.all(np.abs(W) <= 0.3 + 1e-12)  # settled in the ramp
     elif regime.endswith("to rest"):
-        assert abs(W[-1]) < 1e-3 and np.all(np.abs(W) <= 0.3 + 1e-12)
+        # the default ramp is too stiff for dt = 0.01: RK4 stalls at a spurious
+        # fixed point above it, where Coulomb friction alone would take
+        # 0.05 rad/s off in the last second
+        assert 1e-4 < abs(W[-1]) < 1e-3 and abs(W[-1] - W[-100]) < 1e-7
     elif regime.startswith("Coulomb"):
         assert 0.5 < W[-1] < 3.0
     elif regime.startswith("Stribeck"):
@@ -81,6 +88,56 @@ def test_wheel_matches_basilisk(regime):
         assert limited.size and cut.size and limited[0] < cut[0]
         assert np.allclose(np.abs(ua[limited] * W[limited]), 1.0, rtol=1e-12)
         assert np.all(np.abs(W[cut]) >= 9.0)
+
+
+def vscmg_scenario(seed: int, gimbal_act, wheel_act, *, u_gimbal: float, u_wheel: float):
+    """A general hub and a VSCMG on a random gimbal axis: massive gimbal
+    (diagonal inertia in G, Basilisk's balanced model), wheel at the pivot."""
+    rng = np.random.default_rng(seed)
+    hub = Hub(mass=rng.uniform(200.0, 400.0), I_Bc_B=random_inertia(rng, 100.0),
+              r_BcB_B=rng.uniform(-0.3, 0.3, 3))
+    g_g = random_unit(rng)
+    g_s = random_unit(rng)
+    g_s = (g_s - (g_s @ g_g) * g_g) / np.linalg.norm(g_s - (g_s @ g_g) * g_g)
+    gimbal = comp.Gimbal(mass=3.0, I_Sc_S=np.diag([0.1, 0.2, 0.3]), theta=0.2, theta_dot=0.05,
+                         u_motor=u_gimbal, actuator=gimbal_act)
+    wheel = comp.Wheel(mass=4.0, J_s=0.15, J_t=0.08, theta_dot=5.0, u_motor=u_wheel,
+                       actuator=wheel_act)
+    chain = comp.vscmg("cmg", gimbal=gimbal, wheel=wheel, r_GB_B=rng.uniform(-0.5, 0.5, 3),
+                       gimbal_axis_B=g_g, spin_axis_B=g_s)
+    state = HubState(sigma_BN=rng.uniform(-0.3, 0.3, 3), omega_BN_B=rng.uniform(-0.05, 0.05, 3),
+                     translation=PointB(rng.uniform(-1.0, 1.0, 3), rng.uniform(-0.1, 0.1, 3)))
+    return Scenario(Model(hub, [chain]), Simulation(duration=10.0, dt=0.01), state, name="vscmg")
+
+
+@pytest.mark.parametrize("regime", ["saturation, speed cut and Coulomb friction", "deadband"])
+def test_vscmg_matches_basilisk_where_the_laws_agree(regime):
+    """Against Basilisk's VSCMGStateEffector where its law is the reaction
+    wheel's: both torques clamped, the wheel cut at Omega_max while its
+    command accelerates it, Coulomb friction on both away from zero rate;
+    both deadbands.  RK4 at dt = 0.01 over 10 s, within 1e-9."""
+    pytest.importorskip("Basilisk")
+    from .support.basilisk_wheel import run_vscmg
+
+    if regime == "deadband":
+        s = vscmg_scenario(2, Actuator(u_min=0.05), Actuator(u_min=0.01),
+                           u_gimbal=0.03, u_wheel=0.005)
+    else:
+        s = vscmg_scenario(2, Actuator(u_max=0.05, f_coulomb=0.002),
+                           Actuator(u_max=0.1, Omega_max=8.0, f_coulomb=0.003),
+                           u_gimbal=0.2, u_wheel=0.3)
+    traj = run(s)
+    ref = run_vscmg(s, 1000)
+    ours = np.hstack([traj.r_BN_N, traj.v_BN_N, traj.sigma_BN, traj.omega_BN_B,
+                      traj.theta[:, :1], traj.theta_dot])
+    assert np.max(np.abs(ours - states(ref))) < 1e-9
+    ua = traj.u_applied
+    if regime == "deadband":
+        assert np.all(ua == 0.0)
+    else:
+        assert np.all(traj.theta_dot > 0.0)  # no rate crosses zero: Coulomb laws coincide
+        assert np.all(ua[:, 0] == 0.05) and ua[0, 1] == 0.1 and np.any(ua[:, 1] == 0.0)
+        assert np.all(traj.theta_dot[ua[:, 1] == 0.0, 1] >= 8.0)
 
 
 def test_energy_balance_of_motor_and_friction_work():
@@ -220,6 +277,7 @@ def test_dopri5_holds_the_limited_torque_per_step():
 
 @pytest.mark.parametrize("text, where", [
     (WHEEL.replace("u_max = 0.2", "u_max = 0.0"), "rw.u_max"),
+    (WHEEL.replace("u_max = 0.2", "Omega_limit_cycle = 0.0"), "rw.Omega_limit_cycle"),
     (WHEEL.replace("u_min = 0.001", "u_min = -1.0"), "rw.u_min"),
     (WHEEL.replace("beta_static = 0.1", ""), "rw.beta_static"),
     (WHEEL.replace("f_static = 0.004", ""), "rw.f_static"),

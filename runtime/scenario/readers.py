@@ -29,9 +29,8 @@ def _read_actuator(t, prefix: str = "") -> Actuator | None:
     """The motor-limit and friction keys ``<prefix>u_max`` etc. of table t
     (docs/components.md, "Motor limits and friction"; keys ACTUATOR); None when it has none."""
     kw = {name: t.number(prefix + name, None) for name in Actuator.__dataclass_fields__}
-    if all(v is None for v in kw.values()):
-        return None
-    return Actuator(**kw).checked(t.where, prefix)
+    kw = {name: v for name, v in kw.items() if v is not None}
+    return Actuator(**kw).checked(t.where, prefix) if kw else None
 
 
 def _read_wheel(t, profiles: dict, dof: str, actuator: Actuator | None = None) -> Wheel:

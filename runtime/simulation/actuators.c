@@ -36,7 +36,7 @@ static double stribeck_force(const kc_actuator *a, double w) {
 }
 
 double kc_friction(const kc_actuator *a, double Omega, double Omega_before, int *stribeck) {
-    const double w_lc = KC_OMEGA_LIMIT_CYCLE;
+    const double w_lc = a->Omega_lc;
     int on = a->beta_static > 0.0;
     /* the flag: set near rest, kept while the speed magnitude does not fall
      * (sign of Omega and of its change since the step began not opposite) */

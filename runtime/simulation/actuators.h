@@ -11,9 +11,6 @@
 #ifndef KANECHAIN_ACTUATORS_H
 #define KANECHAIN_ACTUATORS_H
 
-/* Basilisk's omegaLimitCycle: below this speed friction is a linear ramp */
-#define KC_OMEGA_LIMIT_CYCLE 1e-4
-
 typedef struct kc_actuator {
     double u_max;        /* > 0: clamp the command to +-u_max, N m */
     double u_min;        /* > 0: a command smaller in magnitude is zero (deadband), N m */
@@ -22,6 +19,7 @@ typedef struct kc_actuator {
     double f_coulomb;    /* Coulomb friction torque, N m */
     double f_static;     /* static (breakaway) friction torque of the Stribeck branch, N m */
     double beta_static;  /* > 0: the Stribeck branch near rest, its speed scale, rad/s */
+    double Omega_lc;     /* > 0: below this speed friction is a linear ramp (Basilisk's omegaLimitCycle), rad/s */
 } kc_actuator;
 
 /* the applied motor torque for command u at rate Omega (clamp, deadband,

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..derivation.model import Actuator
 from ..derivation.reference import mrp_to_dcm
 from ..generated._kernels import Kernel, api_capsule
 from ..scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
@@ -70,8 +71,8 @@ def actuator_rows(bodies) -> np.ndarray | None:
     hinge has motor limits or friction."""
     if all(b.hinge.actuator is None for b in bodies):
         return None
-    return np.array([[0.0 if b.hinge.actuator is None or getattr(b.hinge.actuator, f) is None
-                      else getattr(b.hinge.actuator, f) for f in ACTUATOR_FIELDS] for b in bodies])
+    acts = [b.hinge.actuator or Actuator() for b in bodies]
+    return np.array([[getattr(a, f) or 0.0 for f in ACTUATOR_FIELDS] for a in acts])
 
 
 def build(scenario: Scenario, solver: str = "recursive"):

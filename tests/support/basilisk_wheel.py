@@ -1,6 +1,7 @@
-"""The same hub and reaction wheel run through Basilisk's Spacecraft +
-ReactionWheelStateEffector: the independent implementation of the motor
-limits and friction kanechain's wheels are checked against.
+"""The same hub with one reaction wheel or one VSCMG run through Basilisk's
+Spacecraft + ReactionWheelStateEffector or VSCMGStateEffector: the
+independent implementations of the motor limits and friction kanechain's
+wheels and VSCMGs are checked against.
 
 Mapping notes (Basilisk 2.12.1):
 - The wheel is Basilisk's ``JitterFullyCoupled`` model, which carries the
@@ -8,14 +9,20 @@ Mapping notes (Basilisk 2.12.1):
   them in the hub): ``gsHat_B``, ``w2Hat0_B``, ``w3Hat0_B`` are the rows of
   the wheel body's ``dcm_S0P``; ``Js``, ``Jt``, ``Jg`` and ``U_d = J13`` its
   inertia, ``U_s = mass * d`` with ``d`` the CoM offset along w2.
+- The VSCMG is Basilisk's ``vscmgBalancedWheels`` model: gimbal and wheel
+  centres of mass at the gimbal pivot ``rGB_B``, gimbal inertia
+  diag(IG1, IG2, IG3) and wheel inertia diag(IW1, IW2 = IW3) in the gimbal
+  frame [gs, gt, gg]; it has no wheel-angle state, so its history carries
+  the gimbal angle and the rates only.
 - Limits and friction map one to one (``u_max``, ``u_min``, ``Omega_max``,
-  ``P_max``, ``fCoulomb``, ``fStatic``, ``betaStatic``, ``cViscous``); an
-  unset kanechain limit is Basilisk's "off" value (-1, or 0 for u_min).
-- The motor command is one stand-alone ArrayMotorTorqueMsg.  The wheel
-  effector is added to the task before the spacecraft, so at every task
-  time it limits the command from the wheel speed at the start of the step
-  the spacecraft then integrates (its ``ConfigureRWRequests``), holding it
-  over that step.
+  ``P_max``, ``fCoulomb``, ``fStatic``, ``betaStatic``, ``cViscous``; for
+  the VSCMG ``u_s_max``, ``u_s_min``, ``Omega_max``, ``u_s_f``, ``u_g_max``,
+  ``u_g_min``, ``u_g_f``); an unset kanechain limit is Basilisk's "off"
+  value (-1, or 0 for u_min).
+- The commands are one stand-alone message.  The effector is added to the
+  task before the spacecraft, so at every task time it limits the command
+  from the speeds at the start of the step the spacecraft then integrates,
+  holding the result over that step.
 """
 
 from __future__ import annotations
@@ -24,39 +31,35 @@ import itertools
 
 import numpy as np
 
-from .basilisk_model import History, _col, _mat, initial_C_state
+from .basilisk_model import History, HubState, _col, _mat, initial_C_state
 
 _names = itertools.count()
 
 
-def run_wheel(scenario, steps: int) -> History:
-    """Integrate ``steps`` RK4 steps of the scenario's dt: a hub (state
-    as PointB) and one ``reaction_wheel`` chain.  Returns the states with
-    theta = the wheel angle, theta_dot = Omega."""
-    from Basilisk.architecture import messaging
-    from Basilisk.simulation import reactionWheelStateEffector, spacecraft
+def _given(act, name: str, off: float) -> float:
+    value = None if act is None else getattr(act, name)
+    return off if value is None else value
+
+
+def _simulation(scenario, effector, keep, state_names):
+    """Spacecraft with the scenario's hub (PointB translation), the effector
+    added to the task before it; returns a function stepping it ``steps``
+    times and returning (t, X), X the rows [hub states, *state_names]."""
+    from Basilisk.simulation import spacecraft
     from Basilisk.utilities import SimulationBaseClass
 
-    from .basilisk_model import HubState
-
     model = scenario.model
-    (chain,) = model.chains
-    (body,) = chain.bodies
-    hinge, act = body.hinge, body.hinge.actuator
-    dt = scenario.simulation.dt
-    dt_ns = int(round(dt * 1e9))
-
+    dt_ns = int(round(scenario.simulation.dt * 1e9))
     sim = SimulationBaseClass.SimBaseClass()
     sim.SetProgressBar(False)
-    proc = sim.CreateNewProcess("rw_process")
-    proc.addTask(sim.CreateNewTask("rw_task", dt_ns))
+    proc = sim.CreateNewProcess("act_process")
+    proc.addTask(sim.CreateNewTask("act_task", dt_ns))
 
     hs = scenario.hub_state
-    tr = hs.translation
-    hub = HubState(r_BN_N=tuple(tr.r_BN_N), v_BN_N=tuple(tr.v_BN_N),
+    hub = HubState(r_BN_N=tuple(hs.translation.r_BN_N), v_BN_N=tuple(hs.translation.v_BN_N),
                    sigma_BN=tuple(hs.sigma_BN), omega_BN_B=tuple(hs.omega_BN_B))
     sc = spacecraft.Spacecraft()
-    sc.ModelTag = "rw_spacecraft"
+    sc.ModelTag = "act_spacecraft"
     sc.hub.mHub = model.hub.mass
     sc.hub.IHubPntBc_B = _mat(model.hub.I_Bc_B)
     sc.hub.r_BcB_B = _col(model.hub.r_BcB_B)
@@ -65,14 +68,47 @@ def run_wheel(scenario, steps: int) -> History:
     sc.hub.v_CN_NInit = _col(v_C)
     sc.hub.sigma_BNInit = _col(hub.sigma_BN)
     sc.hub.omega_BN_BInit = _col(hub.omega_BN_B)
+    sc.addStateEffector(effector)
+    sim.AddModelToTask("act_task", effector)
+    sim.AddModelToTask("act_task", sc)
+    sim.InitializeSimulation()
+    dm = sc.dynManager
+    dm.getStateObject(sc.hub.nameOfHubPosition).setState(_col(hub.r_BN_N))
+    dm.getStateObject(sc.hub.nameOfHubVelocity).setState(_col(hub.v_BN_N))
+    names = (sc.hub.nameOfHubPosition, sc.hub.nameOfHubVelocity, sc.hub.nameOfHubSigma,
+             sc.hub.nameOfHubOmega) + tuple(state_names)
 
+    def state():
+        return np.concatenate([np.asarray(dm.getStateObject(name).getState(), float).ravel()
+                               for name in names])
+
+    def advance(steps: int):
+        t, X = [0.0], [state()]
+        for _ in range(steps):
+            sim.ConfigureStopTime(sim.TotalSim.CurrentNanos + dt_ns)
+            sim.ExecuteSimulation()
+            t.append(sim.TotalSim.CurrentNanos * 1e-9)
+            X.append(state())
+        _alive = (keep, sc)  # noqa: F841  the messages and configs outlive the run
+        return np.asarray(t), np.asarray(X)
+
+    return advance
+
+
+def run_wheel(scenario, steps: int) -> History:
+    """``steps`` RK4 steps of the scenario's dt: a hub and one
+    ``reaction_wheel`` chain; theta = the wheel angle, theta_dot = Omega."""
+    from Basilisk.architecture import messaging
+    from Basilisk.simulation import reactionWheelStateEffector
+
+    (chain,) = scenario.model.chains
+    (body,) = chain.bodies
+    hinge, act = body.hinge, body.hinge.actuator
     W = np.asarray(body.dcm_S0P, float)
     I_W = np.asarray(body.I_Sc_S, float)
     rw = reactionWheelStateEffector.RWConfigPayload()
     rw.RWModel = messaging.JitterFullyCoupled
-    rw.gsHat_B = _col(W[0])
-    rw.w2Hat0_B = _col(W[1])
-    rw.w3Hat0_B = _col(W[2])
+    rw.gsHat_B, rw.w2Hat0_B, rw.w3Hat0_B = _col(W[0]), _col(W[1]), _col(W[2])
     rw.rWB_B = _col(body.r_SP_P)
     rw.mass = body.mass
     rw.Js, rw.Jt, rw.Jg = I_W[0, 0], I_W[1, 1], I_W[2, 2]
@@ -81,18 +117,14 @@ def run_wheel(scenario, steps: int) -> History:
     rw.Omega = hinge.theta_dot
     rw.theta = hinge.theta
     rw.cViscous = hinge.c
-
-    def given(name, off):
-        value = None if act is None else getattr(act, name)
-        return off if value is None else value
-
-    rw.u_max = given("u_max", -1.0)
-    rw.u_min = given("u_min", 0.0)
-    rw.Omega_max = given("Omega_max", -1.0)
-    rw.P_max = given("P_max", -1.0)
-    rw.fCoulomb = given("f_coulomb", 0.0)
-    rw.fStatic = given("f_static", 0.0)
-    rw.betaStatic = given("beta_static", -1.0)
+    rw.u_max = _given(act, "u_max", -1.0)
+    rw.u_min = _given(act, "u_min", 0.0)
+    rw.Omega_max = _given(act, "Omega_max", -1.0)
+    rw.P_max = _given(act, "P_max", -1.0)
+    rw.fCoulomb = _given(act, "f_coulomb", 0.0)
+    rw.fStatic = _given(act, "f_static", 0.0)
+    rw.betaStatic = _given(act, "beta_static", -1.0)
+    rw.omegaLimitCycle = _given(act, "Omega_limit_cycle", 1e-4)
 
     eff = reactionWheelStateEffector.ReactionWheelStateEffector()
     tag = f"rw{next(_names)}"
@@ -104,26 +136,59 @@ def run_wheel(scenario, steps: int) -> History:
     payload.motorTorque = [hinge.u_motor] + [0.0] * 35
     cmd = messaging.ArrayMotorTorqueMsg().write(payload)
     eff.rwMotorCmdInMsg.subscribeTo(cmd)
-    sc.addStateEffector(eff)
-    sim.AddModelToTask("rw_task", eff)
-    sim.AddModelToTask("rw_task", sc)
-    sim.InitializeSimulation()
-    dm = sc.dynManager
-    dm.getStateObject(sc.hub.nameOfHubPosition).setState(_col(hub.r_BN_N))
-    dm.getStateObject(sc.hub.nameOfHubVelocity).setState(_col(hub.v_BN_N))
+    advance = _simulation(scenario, eff, (rw, cmd, eff), (tag + "_thetas", tag + "_Omegas"))
+    return History.from_states(*advance(steps), 1)
 
-    def state():
-        h = sc.hub
-        parts = [np.asarray(dm.getStateObject(name).getState(), float).ravel()
-                 for name in (h.nameOfHubPosition, h.nameOfHubVelocity, h.nameOfHubSigma,
-                              h.nameOfHubOmega, tag + "_thetas", tag + "_Omegas")]
-        return np.concatenate(parts)
 
-    t, X = [0.0], [state()]
-    for _ in range(steps):
-        sim.ConfigureStopTime(sim.TotalSim.CurrentNanos + dt_ns)
-        sim.ExecuteSimulation()
-        t.append(sim.TotalSim.CurrentNanos * 1e-9)
-        X.append(state())
-    _keep = (rw, cmd, eff)  # noqa: F841  alive until the run is read
-    return History.from_states(t, X, 1)
+def run_vscmg(scenario, steps: int) -> History:
+    """``steps`` RK4 steps: a hub and one balanced ``vscmg`` chain (massive
+    gimbal with diagonal inertia, wheel at the pivot, J_t its two transverse
+    moments).  theta = [gimbal angle], theta_dot = [gimbal rate, Omega]."""
+    from Basilisk.architecture import messaging
+    from Basilisk.simulation import vscmgStateEffector
+
+    (chain,) = scenario.model.chains
+    gimbal, wheel = chain.bodies
+    G = np.asarray(gimbal.dcm_S0P, float)
+    I_G = np.asarray(gimbal.I_Sc_S, float)
+    I_W = np.asarray(wheel.I_Sc_S, float)
+    ga, wa = gimbal.hinge.actuator, wheel.hinge.actuator
+    v = messaging.VSCMGConfigMsgPayload()
+    v.VSCMGModel = messaging.vscmgBalancedWheels
+    v.rGB_B = _col(gimbal.r_SP_P)
+    v.gsHat0_B, v.gtHat0_B, v.ggHat_B = _col(G[0]), _col(G[1]), _col(G[2])
+    v.massG, v.massW = gimbal.mass, wheel.mass
+    v.IG1, v.IG2, v.IG3 = I_G[0, 0], I_G[1, 1], I_G[2, 2]
+    v.IW1, v.IW2, v.IW3 = I_W[0, 0], I_W[1, 1], I_W[2, 2]
+    v.U_s = v.U_d = v.l = v.L = 0.0
+    v.rGcG_G = _col((0.0, 0.0, 0.0))
+    v.gamma, v.gammaDot = gimbal.hinge.theta, gimbal.hinge.theta_dot
+    v.Omega = wheel.hinge.theta_dot
+    v.u_s_max = _given(wa, "u_max", -1.0)
+    v.u_s_min = _given(wa, "u_min", 0.0)
+    v.Omega_max = _given(wa, "Omega_max", -1.0)
+    v.u_s_f = _given(wa, "f_coulomb", 0.0)
+    v.wheelLinearFrictionRatio = -1.0
+    v.u_g_max = _given(ga, "u_max", -1.0)
+    v.u_g_min = _given(ga, "u_min", 0.0)
+    v.u_g_f = _given(ga, "f_coulomb", 0.0)
+    v.gammaDot_max = -1.0
+    v.gimbalLinearFrictionRatio = -1.0
+
+    eff = vscmgStateEffector.VSCMGStateEffector()
+    tag = f"cmg{next(_names)}"
+    eff.ModelTag = tag
+    eff.nameOfVSCMGOmegasState = tag + "_Omegas"
+    eff.nameOfVSCMGThetasState = tag + "_thetas"
+    eff.nameOfVSCMGGammasState = tag + "_gammas"
+    eff.nameOfVSCMGGammaDotsState = tag + "_gammaDots"
+    eff.AddVSCMG(v)
+    payload = messaging.VSCMGArrayTorqueMsgPayload()
+    payload.wheelTorque = [wheel.hinge.u_motor] + [0.0] * 35
+    payload.gimbalTorque = [gimbal.hinge.u_motor] + [0.0] * 35
+    cmd = messaging.VSCMGArrayTorqueMsg().write(payload)
+    eff.cmdsInMsg.subscribeTo(cmd)
+    advance = _simulation(scenario, eff, (v, cmd, eff),
+                          (tag + "_gammas", tag + "_gammaDots", tag + "_Omegas"))
+    t, X = advance(steps)
+    return History(t, X[:, 0:3], X[:, 3:6], X[:, 6:9], X[:, 9:12], X[:, 12:13], X[:, 13:15])
