@@ -104,6 +104,17 @@ def mode_figure(scenario: Scenario, modes: Modes, r: int, dofs, path) -> Path:
     rest = chain_points(scenario, [b.hinge.theta for b in scenario.bodies()])
     a = amplitude(scenario, modes, r, dofs)
     plus, minus = (_deflected(scenario, modes, r, s * a, dofs) for s in (1.0, -1.0))
+    # the hub as its equivalent box too, moved rigidly by a free hub's part of the mode
+    hub = scenario.model.hub
+    at_rest = box_axes(hub.mass, hub.I_Bc_B, hub.r_BcB_B)
+    hubs = [at_rest]
+    for sign in (1.0, -1.0):
+        x = sign * a * modes.shapes[r].real
+        if modes.n_hub:
+            turned = Rotation.from_rotvec(x[3:6]).apply(at_rest.reshape(-1, 3)).reshape(at_rest.shape)
+            hubs.append(x[0:3] + turned)
+        else:
+            hubs.append(at_rest)
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.8))
     for ax, (h, v, seen) in zip(axes, VIEWS):
         i, j = AXIS[h], AXIS[v]
@@ -123,6 +134,9 @@ def mode_figure(scenario: Scenario, modes: Modes, r: int, dofs, path) -> Path:
                             color="0.6" if boxes is b0 else color)
             for com in (cp, cm):
                 ax.plot(com[:, i], com[:, j], "o", mfc="white", mec=color, ms=5, lw=0)
+        for hub, style, alpha in zip(hubs, ("-", "-", "--"), (0.5, 0.9, 0.5)):
+            for seg in hub:
+                ax.plot(seg[:, i], seg[:, j], style, color="k", lw=1.2, alpha=alpha)
         if modes.n_hub:
             for sign in (1.0, -1.0):
                 b = sign * a * modes.shapes[r].real[0:3]
@@ -137,7 +151,7 @@ def mode_figure(scenario: Scenario, modes: Modes, r: int, dofs, path) -> Path:
     title = (f"{name}mode {r + 1}, omega_n = {modes.omega_n[r]:.5g} rad/s "
              f"({modes.frequency_hz[r]:.5g} Hz), zeta = {modes.zeta[r]:.4g}, hub {modes.hub}\n"
              f"drawn with the largest hinge deflection {np.degrees(a * np.max(np.abs(modes.shapes[r].real[modes.n_hub:]))):.3g} deg; "
-             "dots: hinge points, open circles: centers of mass, thin crosses: body extents")
+             "dots: hinge points, open circles: centers of mass, crosses: body extents (black: the hub)")
     return finish(fig, title, path)
 
 
