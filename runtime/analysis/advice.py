@@ -4,60 +4,28 @@ RK4's error per step grows as (|lambda| dt)^5 for a mode of rate |lambda| and
 it goes unstable beyond |lambda| dt ~ 2.8.  The fastest modes are the
 hinges' spring-damper modes and the initial spin rates.  The estimate
 linearizes about the initial configuration: the mass matrix of the whole
-free system (hub translation and rotation, every free hinge) from the
-partial velocities of every body, the hinges' stiffness and damping, and the
-eigenvalues of the first-order system of lambda^2 M + lambda C + K = 0.
+free system (hub translation and rotation, every free hinge; the one of
+``second_order``), the hinges' stiffness and damping, and the eigenvalues of
+the first-order system of lambda^2 M + lambda C + K = 0 (with numpy only:
+``run`` loads no scipy).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..derivation.model import chain_partials
-from ..derivation.reference import tilde
 from ..scenario import Scenario
+from .second_order import structural_system
 
 COARSE = 1.0     # |lambda| dt above this: drift visibly above round-off
 UNSTABLE = 2.5   # near RK4's stability limit on the real and imaginary axes
 
 
 def system_matrices(scenario: Scenario):
-    """Mass, stiffness and damping matrices in u = [v_B, omega, theta_dot (free)]."""
-    model = scenario.model
-    hub = model.hub
-    bodies = scenario.bodies()
-    free = [i for i, b in enumerate(bodies) if not b.hinge.locked]
-    n = model.n_total
-    N = 6 + n
-    M = np.zeros((N, N))
-
-    def add(mass, r, I, Jv_theta, Jw_theta):
-        Jv = np.zeros((3, N)); Jw = np.zeros((3, N))
-        Jv[:, 0:3] = np.eye(3)
-        Jv[:, 3:6] = -tilde(r)
-        Jw[:, 3:6] = np.eye(3)
-        Jv[:, 6:] = Jv_theta
-        Jw[:, 6:] = Jw_theta
-        M[:] += mass * Jv.T @ Jv + Jw.T @ I @ Jw
-
-    zero = np.zeros((3, n))
-    add(hub.mass, hub.r_BcB_B, hub.I_Bc_B, zero, zero)
-    off = model.offsets
-    theta = np.array([b.hinge.theta for b in bodies])
-    for k, chain in enumerate(model.chains):
-        p = chain_partials(chain, theta[off[k]:off[k + 1]])
-        for j in range(chain.n):
-            Jv, Jw = np.zeros((3, n)), np.zeros((3, n))
-            Jv[:, off[k]:off[k + 1]] = p.V[j].T
-            Jw[:, off[k]:off[k + 1]] = p.W[j].T
-            add(p.m[j], p.r_Sc[j], p.I[j], Jv, Jw)
-    keep = list(range(6)) + [6 + i for i in free]
-    M = M[np.ix_(keep, keep)]
-    K = np.zeros_like(M); C = np.zeros_like(M)
-    for row, i in enumerate(free, start=6):
-        K[row, row] = bodies[i].hinge.k
-        C[row, row] = bodies[i].hinge.c
-    return M, K, C
+    """Mass, stiffness and damping matrices in u = [v_B, omega, theta_dot (free)]
+    at the initial angles (``second_order.structural_system``, hub free)."""
+    s = structural_system(scenario.model, "free")
+    return s.M, s.K, s.C
 
 
 def fastest_rate(scenario: Scenario) -> float:

@@ -137,25 +137,29 @@ def initial_C_state(model: Model, hub: HubState) -> tuple[np.ndarray, np.ndarray
     return r_C, v_C
 
 
-def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Loads(),
-                   dt: float = 0.01) -> BasiliskSim:
-    """Spacecraft, one SpinningBodyNDOFStateEffector per chain, gravity, constant
-    hub loads, motor torques and references, in a task of period ``dt`` (RK4)."""
-    from Basilisk.architecture import messaging
-    from Basilisk.simulation import spacecraft, spinningBodyNDOFStateEffector as sbnd
+def basilisk_task(dt: float, prefix: str):
+    """A Basilisk simulation with one process ``<prefix>_process`` running one
+    task ``<prefix>_task`` of period ``dt`` (a whole number of nanoseconds,
+    Basilisk's clock): (sim, dt_ns)."""
     from Basilisk.utilities import SimulationBaseClass
 
     dt_ns = int(round(dt * 1e9))
     if dt_ns <= 0 or abs(dt_ns - dt * 1e9) > 1e-6 * dt * 1e9:
         raise ValueError(f"dt = {dt} s is not a whole number of nanoseconds (Basilisk's clock)")
-
     sim = SimulationBaseClass.SimBaseClass()
     sim.SetProgressBar(False)
-    proc = sim.CreateNewProcess("kc_process")
-    proc.addTask(sim.CreateNewTask("kc_task", dt_ns))
+    proc = sim.CreateNewProcess(f"{prefix}_process")
+    proc.addTask(sim.CreateNewTask(f"{prefix}_task", dt_ns))
+    return sim, dt_ns
+
+
+def basilisk_spacecraft(model: Model, hub: HubState, tag: str):
+    """Basilisk's Spacecraft with the model's hub and its initial state (C's,
+    from the hub's state and the bodies')."""
+    from Basilisk.simulation import spacecraft
 
     sc = spacecraft.Spacecraft()
-    sc.ModelTag = "kc_spacecraft"
+    sc.ModelTag = tag
     sc.hub.mHub = model.hub.mass
     sc.hub.IHubPntBc_B = _mat(model.hub.I_Bc_B)
     sc.hub.r_BcB_B = _col(model.hub.r_BcB_B)
@@ -164,6 +168,18 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
     sc.hub.v_CN_NInit = _col(v_C)
     sc.hub.sigma_BNInit = _col(hub.sigma_BN)
     sc.hub.omega_BN_BInit = _col(hub.omega_BN_B)
+    return sc
+
+
+def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Loads(),
+                   dt: float = 0.01) -> BasiliskSim:
+    """Spacecraft, one SpinningBodyNDOFStateEffector per chain, gravity, constant
+    hub loads, motor torques and references, in a task of period ``dt`` (RK4)."""
+    from Basilisk.architecture import messaging
+    from Basilisk.simulation import spinningBodyNDOFStateEffector as sbnd
+
+    sim, dt_ns = basilisk_task(dt, "kc")
+    sc = basilisk_spacecraft(model, hub, "kc_spacecraft")
 
     keep, effectors = [], []
     for chain in model.chains:
@@ -224,7 +240,7 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
         keep.append(ext)
 
     if loads.mu is not None:
-        from Basilisk.simulation import gravityEffector
+        from Basilisk.simulation import gravityEffector, spacecraft
         body = gravityEffector.GravBodyData()
         body.planetName = "central_body"
         body.mu = float(loads.mu)

@@ -31,7 +31,7 @@ import itertools
 
 import numpy as np
 
-from .basilisk_model import History, HubState, _col, _mat, initial_C_state
+from .basilisk_model import History, HubState, _col, basilisk_spacecraft, basilisk_task
 
 _names = itertools.count()
 
@@ -45,29 +45,11 @@ def _simulation(scenario, effector, keep, state_names):
     """Spacecraft with the scenario's hub (PointB translation), the effector
     added to the task before it; returns a function stepping it ``steps``
     times and returning (t, X), X the rows [hub states, *state_names]."""
-    from Basilisk.simulation import spacecraft
-    from Basilisk.utilities import SimulationBaseClass
-
-    model = scenario.model
-    dt_ns = int(round(scenario.simulation.dt * 1e9))
-    sim = SimulationBaseClass.SimBaseClass()
-    sim.SetProgressBar(False)
-    proc = sim.CreateNewProcess("act_process")
-    proc.addTask(sim.CreateNewTask("act_task", dt_ns))
-
+    sim, dt_ns = basilisk_task(scenario.simulation.dt, "act")
     hs = scenario.hub_state
     hub = HubState(r_BN_N=tuple(hs.translation.r_BN_N), v_BN_N=tuple(hs.translation.v_BN_N),
                    sigma_BN=tuple(hs.sigma_BN), omega_BN_B=tuple(hs.omega_BN_B))
-    sc = spacecraft.Spacecraft()
-    sc.ModelTag = "act_spacecraft"
-    sc.hub.mHub = model.hub.mass
-    sc.hub.IHubPntBc_B = _mat(model.hub.I_Bc_B)
-    sc.hub.r_BcB_B = _col(model.hub.r_BcB_B)
-    r_C, v_C = initial_C_state(model, hub)
-    sc.hub.r_CN_NInit = _col(r_C)
-    sc.hub.v_CN_NInit = _col(v_C)
-    sc.hub.sigma_BNInit = _col(hub.sigma_BN)
-    sc.hub.omega_BN_BInit = _col(hub.omega_BN_B)
+    sc = basilisk_spacecraft(scenario.model, hub, "act_spacecraft")
     sc.addStateEffector(effector)
     sim.AddModelToTask("act_task", effector)
     sim.AddModelToTask("act_task", sc)
