@@ -21,7 +21,9 @@ import numpy as np
 
 from ..derivation.model import Model, ModelError, as_scalar, as_vector3
 from .controller import MrpPD
+from .inputs import Inputs
 from .orbit import Orbit
+from .outputs import Output
 from .profiles import KINDS as PROFILE_KINDS
 from .profiles import Constant, Profile, Segment, check_profile_on
 
@@ -173,11 +175,16 @@ class Scenario:
     profiles: dict = field(default_factory=dict)
     controller: MrpPD | None = None
     name: str = ""
+    inputs: Inputs = field(default_factory=Inputs)
+    output: Output | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "profiles", dict(self.profiles))
         self._check_translation()
         self._check_hinges()
+        self._check_inputs()
+        if self.output is not None:
+            self.output.check(self.model)
         if self.controller is not None and self.controller.period > 0.0:
             if steps_in(self.controller.period, self.simulation.dt) is None:
                 raise ModelError("hub.controller.period",
@@ -208,6 +215,23 @@ class Scenario:
             if prof is not None:
                 check_profile_on(body.hinge, prof, f"{name}.profile")
 
+    def _check_inputs(self):
+        names = self.model.dof_names
+        for dof in self.inputs.motor:
+            if dof not in names:
+                raise ModelError(f"input.motor.{dof}", f"no such hinge (hinges: {', '.join(names)})")
+        for ev in self.inputs.events:
+            if ev.dof not in names:
+                raise ModelError(f"input.lock.{ev.dof}", f"no such hinge (hinges: {', '.join(names)})")
+            if ev.t >= self.simulation.duration:
+                raise ModelError(f"input.lock.{ev.dof}.t", f"{ev.t} is not before the end "
+                                                           f"({self.simulation.duration})")
+            if self.simulation.integrator == "rk4" and steps_in(ev.t, self.simulation.dt) is None:
+                raise ModelError(f"input.lock.{ev.dof}.t",
+                                 f"{ev.t} is not a multiple of dt = {self.simulation.dt}")
+            if ev.dof in self.profiles:
+                raise ModelError(f"input.lock.{ev.dof}", "a hinge with a reference profile cannot be locked")
+
     # -- what the compiled loop and the checks need -------------------------
 
     def bodies(self):
@@ -234,6 +258,8 @@ class Scenario:
             why.append("motor torque (u_motor)")
         if any(b.hinge.actuator is not None and b.hinge.actuator.friction for _, b in free):
             why.append("friction (f_coulomb, f_static)")
+        if self.inputs.motor:
+            why.append("motor torque profiles (" + ", ".join(self.inputs.motor) + ")")
         moving = [n for n, b in free
                   if b.hinge.theta_dot_ref != 0.0 or (n in self.profiles and self.profiles[n].moving())]
         if moving:
@@ -242,6 +268,12 @@ class Scenario:
             why.append("external torque (L_B)")
         if np.any(self.loads.F_N):
             why.append("external force (F_N)")
+        if self.inputs.hub_torque is not None:
+            why.append("external torque profile")
+        if self.inputs.hub_force is not None:
+            why.append("external force profile")
+        if any(ev.locked for ev in self.inputs.events):
+            why.append("lock events (inelastic)")
         if self.controller is not None:
             why.append("attitude controller torque")
         return why
@@ -255,11 +287,13 @@ QUANTITIES = ("E_orb", "H_orb_N", "E_rot", "H_rot_N")
 _AFFECTS = {
     "damping": ("E_rot",),
     "motor torque": ("E_rot",),
-    "friction": ("E_rot",),
     "moving references": ("E_rot",),
     "external torque": ("E_rot", "H_rot_N"),
     "attitude controller": ("E_rot", "H_rot_N"),
     "external force": QUANTITIES,
+    "lock events": ("E_rot",),
+    "friction": ("E_rot",),
+    "flight software": QUANTITIES,
 }
 
 

@@ -26,7 +26,9 @@ from ..derivation.model import Body, Chain, Hinge, Hub, Model, ModelError
 from ..errors import within
 from . import CenterOfMass, Gravity, HubState, Loads, PointB, Scenario, Simulation
 from .controller import MrpPD
+from .inputs import Inputs, Linear, LockEvent, read_csv_columns
 from .orbit import Orbit
+from .outputs import EndEffectorOutput, Output, PanelOutput, Sun, WheelOutput
 from .readers import EFFECTOR_KEYS, EFFECTOR_TYPES
 from .tables import Keys, Table, hinge_inputs
 
@@ -42,8 +44,18 @@ HUB = Keys("[hub]", ("mass", "I_Bc_B", "r_BcB_B", "sigma_BN", "omega_BN_B", "r_B
 # every effector type's keys: readers.EFFECTOR_KEYS itself, so a type
 # registered there later is part of the schema too
 EFFECTOR = Keys("[[effector]]", ("name", "type"), types=EFFECTOR_KEYS)
+INPUT = Keys("[input]", tables={
+    "motor": Keys("[[input.motor]]", ("dof", "t", "u", "csv")),
+    "hub": Keys("[input.hub]", ("t", "L_B", "F_N", "csv")),
+    "lock": Keys("[[input.lock]]", ("dof", "t", "locked"))})
+OUTPUT = Keys("[output]", ("bodies", "hinge_loads"), tables={
+    "wheel": Keys("[[output.wheel]]", ("dof", "name")),
+    "end_effector": Keys("[[output.end_effector]]", ("chain", "point_S", "name")),
+    "panel": Keys("[[output.panel]]", ("dof", "normal_S", "name"))})
+SUN = Keys("[sun]", ("direction_N", "r_SunN_N"))
 SCHEMA = Keys("Top level", ("name",), tables={
-    "simulation": SIMULATION, "gravity": GRAVITY, "hub": HUB, "effector": EFFECTOR})
+    "simulation": SIMULATION, "gravity": GRAVITY, "hub": HUB, "effector": EFFECTOR,
+    "input": INPUT, "output": OUTPUT, "sun": SUN})
 
 # -- file -> dataclasses -----------------------------------------------------
 
@@ -53,7 +65,7 @@ def load(path) -> Scenario:
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
-        return from_dict(data)
+        return from_dict(data, path.parent)
     except ModelError as err:
         raise err.with_source(path.name) from None
     except tomllib.TOMLDecodeError as err:
@@ -62,7 +74,9 @@ def load(path) -> Scenario:
         raise ModelError("(file)", f"cannot read: {err.strerror}", str(path)) from None
 
 
-def from_dict(data: dict) -> Scenario:
+def from_dict(data: dict, folder: Path | None = None) -> Scenario:
+    """``folder``: where relative paths (CSV profiles) are found; the
+    current directory when None."""
     top = Table(data, "", SCHEMA)
     name = top.string("name", "")
     sim = top.table("simulation")
@@ -85,10 +99,145 @@ def from_dict(data: dict) -> Scenario:
         chain, prof = _effector(eff, k)
         chains.append(chain)
         profiles.update(prof)
+    inp = top.table("input")
+    inputs = _inputs(inp, Path(".") if folder is None else folder) if inp is not None else Inputs()
+    out = top.table("output")
+    sun_t = top.table("sun")
+    sun = _sun(sun_t) if sun_t is not None else None
+    output = _output(out, sun) if out is not None else None
+    if sun is not None and output is None:
+        raise ModelError("sun", "a [sun] is used by [[output.panel]] tables, and there is no [output]")
     top.finish()
     model = Model(hub, chains)
     return Scenario(model=model, simulation=simulation, hub_state=hub_state, gravity=gravity,
-                    loads=loads, profiles=profiles, controller=controller, name=name)
+                    loads=loads, profiles=profiles, controller=controller, name=name,
+                    inputs=inputs, output=output)
+
+
+# -- [input]: motor and hub profiles, lock events ---------------------------------
+
+def _knots(t: Table, keys: tuple, folder: Path) -> dict:
+    """Piecewise-linear profiles sharing knot times: ``t`` and each of ``keys``
+    (a number per knot for "u", 3 numbers per knot otherwise), or ``csv``, a
+    file with the columns t, then every key's in order.  Returns {key: Linear}
+    for the keys given (a CSV gives them all)."""
+    width = {key: 1 if key == "u" else 3 for key in keys}
+    if t.has("csv"):
+        for other in ("t", *keys):
+            if t.has(other):
+                raise ModelError(t.key(other), "give the knots or a csv file, not both")
+        name = t.string("csv")
+        with within(t.key("csv")):
+            times, values = read_csv_columns(folder / name, sum(width.values()))
+        out, col = {}, 0
+        for key in keys:
+            with within(t.key("csv")):
+                out[key] = Linear(times, values[:, col:col + width[key]])
+            col += width[key]
+        return out
+    times = t.data.get("t")
+    t.read.add("t")
+    given = [key for key in keys if t.has(key)]
+    if times is None or not given:
+        raise ModelError(t.key("t" if times is None else keys[0]),
+                         f"missing required key (knots t and {' or '.join(keys)}, or a csv file)")
+    _numbers(t, "t", times, 1)
+    out = {}
+    for key in given:
+        values = t.data[key]
+        t.read.add(key)
+        _numbers(t, key, values, width[key])
+        with within(t.key(key)):
+            out[key] = Linear(np.asarray(times, float), np.asarray(values, float).reshape(-1, width[key]))
+    return out
+
+
+def _numbers(t: Table, key: str, values, columns: int) -> None:
+    """A non-empty array of numbers (columns = 1) or of arrays of ``columns`` numbers."""
+    def number(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+    ok = isinstance(values, list) and len(values) > 0
+    if ok and columns == 1:
+        ok = all(number(v) for v in values)
+    elif ok:
+        ok = all(isinstance(r, list) and len(r) == columns and all(number(v) for v in r) for r in values)
+    if not ok:
+        what = "numbers" if columns == 1 else f"arrays of {columns} numbers"
+        raise ModelError(t.key(key), f"expected a non-empty array of {what}")
+
+
+def _inputs(t: Table, folder: Path) -> Inputs:
+    motor = {}
+    for i, row in enumerate(t.tables("motor"), start=1):
+        mt = Table(row, f"input.motor[{i}]", t.keys.table("motor"))
+        dof = mt.string("dof")
+        if dof in motor:
+            raise ModelError(mt.key("dof"), f"a second motor profile for {dof!r}")
+        motor[dof] = _knots(mt, ("u",), folder)["u"]
+        mt.finish()
+    hub_profiles = {}
+    hub = t.table("hub")
+    if hub is not None:
+        hub_profiles = _knots(hub, ("L_B", "F_N"), folder)
+        hub.finish()
+    events = []
+    for i, row in enumerate(t.tables("lock"), start=1):
+        lt = Table(row, f"input.lock[{i}]", t.keys.table("lock"))
+        with within(lt.where):
+            events.append(LockEvent(dof=lt.string("dof"), t=lt.number("t"), locked=lt.boolean("locked")))
+        lt.finish()
+    t.finish()
+    with within("input"):
+        return Inputs(motor=motor, hub_torque=hub_profiles.get("L_B"), hub_force=hub_profiles.get("F_N"),
+                      events=tuple(events))
+
+
+# -- [output] and [sun] -------------------------------------------------------------
+
+def _sun(t: Table) -> Sun:
+    kw = dict(direction_N=t.vector("direction_N", None), r_SunN_N=t.vector("r_SunN_N", None))
+    t.finish()
+    with within("sun"):
+        return Sun(**kw)
+
+
+def _output(t: Table, sun: Sun | None) -> Output:
+    bodies = ()
+    if t.has("bodies"):
+        v = t.data["bodies"]
+        t.read.add("bodies")
+        if v == "all":
+            bodies = "all"
+        elif isinstance(v, list) and all(isinstance(x, str) for x in v):
+            bodies = tuple(v)
+        else:
+            raise ModelError(t.key("bodies"), f'expected "all" or an array of body names, got {v!r}')
+    loads = t.boolean("hinge_loads", False)
+    if loads and not bodies:
+        raise ModelError(t.key("hinge_loads"), "hinge loads are written for the output bodies: "
+                                               "give bodies too")
+    wheels, tips, panels = [], [], []
+    for i, row in enumerate(t.tables("wheel"), start=1):
+        wt = Table(row, f"output.wheel[{i}]", t.keys.table("wheel"))
+        dof = wt.string("dof")
+        wheels.append(WheelOutput(wt.string("name", dof.split(".body[")[0]), dof))
+        wt.finish()
+    for i, row in enumerate(t.tables("end_effector"), start=1):
+        et = Table(row, f"output.end_effector[{i}]", t.keys.table("end_effector"))
+        chain = et.string("chain")
+        with within(et.where):
+            tips.append(EndEffectorOutput(et.string("name", chain), chain, et.vector("point_S")))
+        et.finish()
+    for i, row in enumerate(t.tables("panel"), start=1):
+        pt = Table(row, f"output.panel[{i}]", t.keys.table("panel"))
+        dof = pt.string("dof")
+        with within(pt.where):
+            panels.append(PanelOutput(pt.string("name", dof.split(".body[")[0]), dof, pt.vector("normal_S")))
+        pt.finish()
+    t.finish()
+    with within("output"):
+        return Output(bodies=bodies, hinge_loads=loads, wheels=tuple(wheels), end_effectors=tuple(tips),
+                      panels=tuple(panels), sun=sun)
 
 
 def _simulation(t: Table) -> Simulation:

@@ -16,6 +16,7 @@ import numpy as np
 cdef extern from "integrator.h" nogil:
     ctypedef struct kc_model:
         int n_total
+        const unsigned char *locked
     ctypedef struct kc_api:
         size_t (*workspace_doubles)(const kc_model *) noexcept nogil
         void (*kinematics)(const kc_model *, double *, const double *, const double *,
@@ -34,6 +35,18 @@ cdef extern from "integrator.h" nogil:
         const double *seg_t0
         const double *seg_coef
         const kc_actuator *act
+    ctypedef struct kc_piecewise:
+        const int *start
+        const double *t0
+        const double *coef
+    ctypedef struct kc_inputs:
+        int has_u_profile
+        kc_piecewise u_profile
+        int has_hub_profile
+        kc_piecewise hub_profile
+        double *u_cmd
+        double L_cmd[3]
+        double F_cmd[3]
     ctypedef struct kc_sim:
         const kc_api *api
         const kc_model *model
@@ -45,6 +58,7 @@ cdef extern from "integrator.h" nogil:
         double K, P
         double sigma_RN[3]
         double ctrl_period
+        kc_inputs in_ "in"
         int method
         double dt, duration
         long n_steps
@@ -59,17 +73,21 @@ cdef extern from "integrator.h" nogil:
         double *out_ref
         double *out_motor
         int *stribeck
+        unsigned char *out_locked
         double *scratch
         double *ws
         double *u
+        double *x
         double t
         long step, rejected, next_row
         double h
         double failed_t
+        long pause_step
+        double t_pause
     int KC_RK4, KC_DOPRI5
     int KC_AUX_R_CN, KC_AUX_V_CN, KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT
-    int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_N
-    int KC_DONE, KC_MORE, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP
+    int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_L_EXT, KC_AUX_F_EXT, KC_AUX_N
+    int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP
     int kc_sim_nx(const kc_sim *s)
     size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles)
     int kc_sim_start(kc_sim *s, const double *x0)
@@ -77,7 +95,12 @@ cdef extern from "integrator.h" nogil:
     int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot)
     void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref,
                        double *motor)
+    int kc_sim_derivative_with(kc_sim *s, double t, const double *x, const double *motor,
+                               const double *L_B, const double *F_N, double *xdot)
+    void kc_sim_set_state(kc_sim *s, const double *x)
+    void kc_sim_inputs_changed(kc_sim *s)
     void kc_sim_init(kc_sim *s)
+    void kc_motor_command(const kc_sim *s, double t, double *u)
 
 AUX_N = KC_AUX_N
 # the fields of kc_actuator (actuators.h), in order: one row of ``act`` per DOF
@@ -88,8 +111,9 @@ METHODS = {"rk4": KC_RK4, "dopri5": KC_DOPRI5}
 AUX = dict(r_CN_N=slice(KC_AUX_R_CN, KC_AUX_R_CN + 3), v_CN_N=slice(KC_AUX_V_CN, KC_AUX_V_CN + 3),
            E_orb=KC_AUX_E_ORB, H_orb_N=slice(KC_AUX_H_ORB, KC_AUX_H_ORB + 3), E_rot=KC_AUX_E_ROT,
            H_rot_N=slice(KC_AUX_H_ROT, KC_AUX_H_ROT + 3), L_ctrl_B=slice(KC_AUX_L_CTRL, KC_AUX_L_CTRL + 3),
-           sigma_BR=slice(KC_AUX_SIGMA_BR, KC_AUX_SIGMA_BR + 3), m_sc=KC_AUX_M_SC)
-DONE, MORE = KC_DONE, KC_MORE
+           sigma_BR=slice(KC_AUX_SIGMA_BR, KC_AUX_SIGMA_BR + 3), m_sc=KC_AUX_M_SC,
+           L_ext_B=slice(KC_AUX_L_EXT, KC_AUX_L_EXT + 3), F_ext_N=slice(KC_AUX_F_EXT, KC_AUX_F_EXT + 3))
+DONE, MORE, PAUSED = KC_DONE, KC_MORE, KC_PAUSED
 ERRORS = {
     KC_ERR_FACTOR: "a mass matrix could not be factored (singular configuration)",
     KC_ERR_NONFINITE: "the state became NaN or infinite (step too large for this model?)",
@@ -105,10 +129,23 @@ def _arr(a, dtype):
     return a
 
 
+cdef void _piecewise(kc_piecewise *pw, object packed, list keep) except *:
+    """Point pw at packed = (start, t0, coef) (``scenario.profiles.pack``), kept alive in keep."""
+    start, t0, coef = _arr(packed[0], np.intc), _arr(packed[1], float), _arr(packed[2], float)
+    keep.extend((start, t0, coef))
+    cdef int[::1] st = start
+    cdef double[::1] t0v = t0, cv = coef.reshape(-1)
+    pw.start = &st[0]
+    pw.t0 = &t0v[0]
+    pw.coef = &cv[0]
+
+
 cdef class Simulator:
     cdef kc_sim s
+    cdef kc_model model         # the kernel's model, with locked flags of our own
     cdef object _keep
-    cdef public object out_t, out_x, out_aux, out_ref, out_motor
+    cdef public object out_t, out_x, out_aux, out_ref, out_motor, out_locked
+    cdef readonly object locked, u_cmd   # changed in place only: the loop points into them
     cdef double[::1] _scratch
     cdef int[::1] _stribeck
     cdef public int nx, n_total
@@ -117,12 +154,28 @@ cdef class Simulator:
                   seg_coef, act, double mu, L_B, F_N, int controller, double K, double P, sigma_RN,
                   double ctrl_period, int method, double dt, double duration, long n_steps,
                   double last_h, long out_stride, long ctrl_stride, double rtol, double atol,
-                  t_out):
+                  t_out, u_profile=None, hub_profile=None):
         cdef const kc_api *api = <const kc_api *> PyCapsule_GetPointer(capsule, "kanechain.kc_api")
         cdef uintptr_t ptr = <uintptr_t> kernel.model_ptr()
         self.s.api = api
-        self.s.model = <const kc_model *> ptr
-        n = self.s.model.n_total
+        self.model = (<const kc_model *> ptr)[0]
+        n = self.model.n_total
+        # locked flags the loop may change (lock events), starting as the kernel's
+        self.locked = np.zeros(max(n, 1), dtype=np.uint8)
+        if self.model.locked != NULL:
+            for i in range(n):
+                self.locked[i] = self.model.locked[i]
+        cdef unsigned char[::1] lk = self.locked
+        self.model.locked = &lk[0]
+        self.s.model = &self.model
+        self.u_cmd = np.zeros(max(n, 1))
+        cdef double[::1] uc = self.u_cmd
+        self.s.in_.u_cmd = &uc[0]
+        for i in range(3):
+            self.s.in_.L_cmd[i] = 0.0
+            self.s.in_.F_cmd[i] = 0.0
+        self.s.pause_step = 0
+        self.s.t_pause = 0.0
         self.n_total = n
         self.nx = kc_sim_nx(&self.s)
         arrays = dict(k=_arr(k, float), c=_arr(c, float), u_motor=_arr(u_motor, float),
@@ -137,7 +190,14 @@ cdef class Simulator:
             if act.shape != (n, len(ACTUATOR_FIELDS)):
                 raise ValueError(f"act: expected shape ({n}, {len(ACTUATOR_FIELDS)})")
             arrays["act"] = _arr(act, float)
-        self._keep = (kernel, capsule, arrays)
+        profile_arrays = []
+        self.s.in_.has_u_profile = u_profile is not None
+        if u_profile is not None:
+            _piecewise(&self.s.in_.u_profile, u_profile, profile_arrays)
+        self.s.in_.has_hub_profile = hub_profile is not None
+        if hub_profile is not None:
+            _piecewise(&self.s.in_.hub_profile, hub_profile, profile_arrays)
+        self._keep = (kernel, capsule, arrays, profile_arrays)
         cdef double[::1] k_ = arrays["k"], c_ = arrays["c"], um = arrays["u_motor"]
         cdef double[::1] rb = arrays["rate_bias"], st0 = arrays["seg_t0"]
         cdef double[::1] sc = arrays["seg_coef"].reshape(-1), to = arrays["t_out"]
@@ -183,6 +243,9 @@ cdef class Simulator:
         self.out_aux = np.zeros((max(K_rows, 1), KC_AUX_N))
         self.out_ref = np.zeros((max(K_rows, 1), max(2 * n, 1)))
         self.out_motor = np.zeros((max(K_rows, 1), max(2 * n, 1)))
+        self.out_locked = np.zeros((max(K_rows, 1), max(n, 1)), dtype=np.uint8)
+        cdef unsigned char[:, ::1] ol = self.out_locked
+        self.s.out_locked = &ol[0, 0]
         cdef double[::1] ot = self.out_t
         cdef double[:, ::1] ox = self.out_x, oa = self.out_aux, orf = self.out_ref
         cdef double[:, ::1] om = self.out_motor
@@ -230,6 +293,114 @@ cdef class Simulator:
         cdef double[::1] r = row, a = aux, f = ref, mo = motor
         kc_sim_record(&self.s, t, &xv[0], &r[0], &a[0], &f[0], &mo[0])
         return row, aux, ref[:2 * self.n_total], motor[:2 * self.n_total]
+
+    # -- flight software and events: pause, commands, locks, state -------------
+
+    def pause_at(self, long step, double t):
+        """Stop advance() (status PAUSED) once the loop reaches step (rk4) or
+        time t (dopri5); 0 clears the pause."""
+        self.s.pause_step = step
+        self.s.t_pause = t
+
+    def set_commands(self, u=None, L_B=None, F_N=None):
+        """Held commands from now on: motor torque per hinge (added to u_motor and
+        its profile), torque about B (B components), force at B (N components)."""
+        cdef int i
+        if u is not None:
+            self.u_cmd[:self.n_total] = u
+        if L_B is not None:
+            for i in range(3):
+                self.s.in_.L_cmd[i] = L_B[i]
+        if F_N is not None:
+            for i in range(3):
+                self.s.in_.F_cmd[i] = F_N[i]
+
+    def set_state(self, x):
+        """Replace the current state (at the current time)."""
+        cdef double[::1] xv = np.array(x, dtype=float)
+        if xv.shape[0] != self.nx:
+            raise ValueError(f"x: expected {self.nx} numbers")
+        kc_sim_set_state(&self.s, &xv[0])
+
+    def inputs_changed(self):
+        """After set_commands, set_state or a change of ``locked`` at the current
+        time: the loop recomputes its derivative, a row at this time is rewritten."""
+        kc_sim_inputs_changed(&self.s)
+
+    def motor_command(self, double t):
+        """The motor command of every hinge at t (u_motor + profile + held command)."""
+        out = np.zeros(max(self.n_total, 1))
+        cdef double[::1] o = out
+        kc_motor_command(&self.s, t, &o[0])
+        return out
+
+    @property
+    def x(self):
+        """A copy of the current state."""
+        cdef double *p = self.s.x
+        return np.asarray(<double[:self.nx]> p).copy()
+
+    def derivative_with(self, double t, x, u_motor, L_B, F_N):
+        """xdot at (t, x) with the applied motor torques and hub loads given (a recorded row's)."""
+        cdef double[::1] xv = np.array(x, dtype=float)
+        cdef double[::1] um = _arr(u_motor, float), L = np.array(L_B, float), F = np.array(F_N, float)
+        out = np.zeros(self.nx)
+        cdef double[::1] o = out
+        rc = kc_sim_derivative_with(&self.s, t, &xv[0], &um[0], &L[0], &F[0], &o[0])
+        if rc:
+            raise RuntimeError(ERRORS.get(rc, f"error {rc}"))
+        return out
+
+    def workspace_rows(self, t, X, U, L, F, locked, long hub_doubles, long body_doubles,
+                       slots, bint dynamics):
+        """For each row k of (t, X): the kernel's workspace after the loop's
+        derivative at that row (with its motor commands U[k], hub loads L[k],
+        F[k] and locked flags) or after kinematics alone (dynamics false):
+        per body the slots (offset, size) of its block, concatenated, as
+        (K, n_total, sum of sizes), the hub block (K, hub_doubles) and the
+        state derivatives (K, nx)."""
+        cdef double[:, ::1] Xv = np.ascontiguousarray(X, dtype=float)
+        cdef double[:, ::1] Uv = np.ascontiguousarray(U, dtype=float).reshape(len(t), -1)
+        cdef double[:, ::1] Lv = np.ascontiguousarray(L, dtype=float)
+        cdef double[:, ::1] Fv = np.ascontiguousarray(F, dtype=float)
+        cdef unsigned char[:, ::1] lk = np.ascontiguousarray(locked, dtype=np.uint8).reshape(len(t), -1)
+        cdef double[::1] tv = np.ascontiguousarray(t, dtype=float)
+        cdef long K = Xv.shape[0], n = self.n_total, nx = self.nx
+        cdef long width = sum(slot[1] for slot in slots)
+        cdef long[::1] off = np.array([slot[0] for slot in slots], dtype=np.int_)
+        cdef long[::1] sz = np.array([slot[1] for slot in slots], dtype=np.int_)
+        out = np.zeros((K, n, width))
+        hub = np.zeros((K, hub_doubles))
+        xdot = np.zeros((K, nx))
+        cdef double[:, :, ::1] o = out
+        cdef double[:, ::1] xd = xdot, hv = hub
+        cdef long k, i, j, c, col
+        cdef const double *b
+        cdef unsigned char *own = <unsigned char *> self.model.locked
+        saved = self.locked.copy()
+        try:
+            for k in range(K):
+                for i in range(n):
+                    own[i] = lk[k, i]
+                if dynamics:
+                    rc = kc_sim_derivative_with(&self.s, tv[k], &Xv[k, 0], &Uv[k, 0], &Lv[k, 0],
+                                                &Fv[k, 0], &xd[k, 0])
+                    if rc:
+                        raise RuntimeError(ERRORS.get(rc, f"error {rc}"))
+                else:
+                    self.s.api.kinematics(self.s.model, self.s.ws, &Xv[k, 9], &Xv[k, 12], &Xv[k, 12 + n])
+                for j in range(hub_doubles):
+                    hv[k, j] = self.s.ws[j]
+                for i in range(n):
+                    b = self.s.ws + hub_doubles + i * body_doubles
+                    col = 0
+                    for j in range(off.shape[0]):
+                        for c in range(sz[j]):
+                            o[k, i, col] = b[off[j] + c]
+                            col += 1
+        finally:
+            self.locked[:] = saved
+        return out, hub, xdot
 
     def mass_props(self, omega, theta, theta_dot):
         """(m_sc, r_C/B, inertial velocity of C relative to B), B components."""

@@ -1,10 +1,13 @@
 """Run a Scenario through the compiled loop (``integrator.c`` via
 ``kanechain.simulation._integrate``) and collect the trajectory.
 
-Python only sets up: it packs the hinge inputs and reference profiles into
-flat arrays, converts the initial translation to point B, and then calls the
-loop once (or in chunks of about a tenth of a second when a progress callback
-wants to hear about it).  The loop records every row itself.
+Python only sets up: it packs the hinge inputs, reference and input
+profiles into flat arrays, converts the initial translation to point B, and
+then calls the loop once (or in chunks of about a tenth of a second when a
+progress callback wants to hear about it).  The loop records every row
+itself.  It pauses only where Python must act: at lock events, and at every
+period of a flight-software callback (``run(..., fsw=, period=)``, see
+``simulation.fsw``).
 """
 
 from __future__ import annotations
@@ -20,7 +23,9 @@ from ..generated._kernels import Kernel, api_capsule
 from ..scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
 from ..scenario.orbit import Orbit
 from ..scenario.profiles import pack
-from ._integrate import ACTUATOR_FIELDS, AUX, DONE, ERRORS, METHODS, MORE, Simulator
+from . import fsw as fsw_loop
+from ._integrate import ACTUATOR_FIELDS, AUX, DONE, ERRORS, METHODS, MORE, PAUSED, Simulator
+from .outputs import outputs as output_arrays
 from .trajectory import Trajectory
 
 
@@ -87,6 +92,8 @@ def build(scenario: Scenario, solver: str = "recursive"):
     if ctrl is not None and ctrl.period > 0.0:
         ctrl_stride = steps_in(ctrl.period, sim.dt)
     kernel = Kernel(scenario.model, solver=solver)
+    motor = scenario.inputs.motor_segments(scenario.model.dof_names)
+    hub = scenario.inputs.hub_segments()
     return Simulator(
         kernel, api_capsule(),
         k=[b.hinge.k for b in bodies], c=[b.hinge.c for b in bodies],
@@ -101,37 +108,53 @@ def build(scenario: Scenario, solver: str = "recursive"):
         dt=sim.dt, duration=sim.duration, n_steps=grid.n_steps, last_h=grid.last_h,
         out_stride=sim.output_stride, ctrl_stride=ctrl_stride,
         rtol=sim.rtol or 0.0, atol=sim.atol or 0.0,
-        t_out=sim.output_times())
+        t_out=sim.output_times(),
+        u_profile=pack(motor) if motor is not None else None,
+        hub_profile=pack(hub) if hub is not None else None)
 
 
-def run(scenario: Scenario, progress=None, solver: str = "recursive") -> Trajectory:
+def run(scenario: Scenario, progress=None, solver: str = "recursive", fsw=None,
+        period: float | None = None) -> Trajectory:
     """Integrate the scenario.  ``progress(t, steps, elapsed)`` is called
-    between chunks of about 0.1 s of computing when given."""
+    between chunks of about 0.1 s of computing when given.  ``fsw(t, state)``
+    is a flight-software callback called every ``period`` seconds from t = 0
+    (``simulation.fsw``); its commands are held until the next call."""
     sm = build(scenario, solver)
     x0 = initial_state(scenario, sm.mass_props)
     rc = sm.start(x0)
     start = time.perf_counter()
+    pauses = fsw_loop.Pauses(scenario, fsw, period)
     if rc == 0:
-        if progress is None:
-            rc = sm.advance(0)
-        else:
-            chunk = 64
-            while True:
-                t0 = time.perf_counter()
-                rc = sm.advance(chunk)
-                lap = time.perf_counter() - t0
-                progress(sm.t, sm.steps, time.perf_counter() - start)
-                if rc != MORE:
-                    break
-                # aim at ~0.1 s per chunk
-                chunk = int(min(max(chunk * 0.1 / max(lap, 1e-6), 16), chunk * 8 + 16))
+        pauses.begin(sm)
+        rc = PAUSED
+    while rc == PAUSED:
+        pauses.arm(sm)
+        rc = _advance(sm, progress, start)
+        if rc == PAUSED:
+            pauses.act(sm)
     wall = time.perf_counter() - start
     if rc != DONE:
         raise IntegrationError(f"at t = {sm.failed_t:.9g} s: {ERRORS.get(rc, f'error {rc}')}")
-    return _trajectory(scenario, sm, wall)
+    return _trajectory(scenario, sm, wall, pauses)
 
 
-def _trajectory(scenario: Scenario, sm, wall: float) -> Trajectory:
+def _advance(sm, progress, start) -> int:
+    """Advance to the end or the next pause; DONE, PAUSED or an error status."""
+    if progress is None:
+        return sm.advance(0)
+    chunk = 64
+    while True:
+        t0 = time.perf_counter()
+        rc = sm.advance(chunk)
+        lap = time.perf_counter() - t0
+        progress(sm.t, sm.steps, time.perf_counter() - start)
+        if rc != MORE:
+            return rc
+        # aim at ~0.1 s per chunk
+        chunk = int(min(max(chunk * 0.1 / max(lap, 1e-6), 16), chunk * 8 + 16))
+
+
+def _trajectory(scenario: Scenario, sm, wall: float, pauses) -> Trajectory:
     K = sm.rows
     n = scenario.model.n_total
     x, aux, ref, motor = sm.out_x[:K], sm.out_aux[:K], sm.out_ref[:K], sm.out_motor[:K]
@@ -150,7 +173,27 @@ def _trajectory(scenario: Scenario, sm, wall: float) -> Trajectory:
         theta_ref=np.ascontiguousarray(ref[:, :n]), theta_dot_ref=np.ascontiguousarray(ref[:, n:2 * n]),
         u_command=np.ascontiguousarray(motor[:, :n]), u_applied=np.ascontiguousarray(motor[:, n:2 * n]),
         L_ctrl_B=col("L_ctrl_B"), sigma_BR=col("sigma_BR") if ctrl else None,
-        steps=int(sm.steps), rejected=int(sm.rejected), wall_time=wall)
+        steps=int(sm.steps), rejected=int(sm.rejected), wall_time=wall,
+        extra=_interface_arrays(scenario, sm, K, pauses))
+
+
+def _interface_arrays(scenario: Scenario, sm, K: int, pauses) -> dict:
+    """The added keys of the interface layer: the hub loads and locked flags
+    when anything varies them, and the ``[output]`` arrays."""
+    n = scenario.model.n_total
+    extra = {}
+    locked = sm.out_locked[:K, :max(n, 1)]
+    U = np.ascontiguousarray(sm.out_motor[:K, n:2 * n]) if n else np.zeros((K, 1))  # applied torques
+    aux = sm.out_aux[:K]
+    L, F = aux[:, AUX["L_ext_B"]], aux[:, AUX["F_ext_N"]]
+    inputs = scenario.inputs
+    if inputs.hub_torque is not None or inputs.hub_force is not None or pauses.fsw is not None:
+        extra["L_ext_B"], extra["F_ext_N"] = np.ascontiguousarray(L), np.ascontiguousarray(F)
+    if inputs.events or pauses.fsw is not None:
+        extra["locked"] = np.ascontiguousarray(locked[:, :n]).astype(bool)
+    if scenario.output is not None:
+        extra.update(output_arrays(scenario, sm, sm.out_t[:K], sm.out_x[:K], U, L, F, locked))
+    return extra
 
 
 __all__ = ["run", "build", "initial_state", "step_grid", "IntegrationError", "MULTIPLE_TOL"]

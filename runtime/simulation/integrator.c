@@ -112,26 +112,43 @@ static void mrp_subtract(const double sBN[3], const double sRN[3], double out[3]
 
 /* ---- inputs evaluated at a stage ---------------------------------------- */
 
-void kc_reference(const kc_hinges *h, int i, double t, double *theta_ref, double *theta_dot_ref) {
-    int seg = h->seg_start[i];
-    for (int j = h->seg_start[i + 1] - 1; j > h->seg_start[i]; --j)
-        if (t >= h->seg_t0[j]) { seg = j; break; }
-    const double *c = h->seg_coef + (size_t)KC_PROFILE_COEFS * seg;
-    double tau = t - h->seg_t0[seg];
+void kc_piecewise_eval(const kc_piecewise *pw, int i, double t, double *p_out, double *dp_out) {
+    int seg = pw->start[i];
+    for (int j = pw->start[i + 1] - 1; j > pw->start[i]; --j)
+        if (t >= pw->t0[j]) { seg = j; break; }
+    const double *c = pw->coef + (size_t)KC_PROFILE_COEFS * seg;
+    double tau = t - pw->t0[seg];
     double p = c[KC_PROFILE_COEFS - 1], dp = 0.0;
     for (int k = KC_PROFILE_COEFS - 2; k >= 0; --k) { /* Horner for p and p' together */
         dp = dp * tau + p;
         p = p * tau + c[k];
     }
-    *theta_ref = p;
-    *theta_dot_ref = dp + h->rate_bias[i];
+    *p_out = p;
+    *dp_out = dp;
 }
 
-/* The motor commands at time t, before their limits. */
-static void motor_commands(const kc_sim *s, double t, double *cmd) {
-    (void)t;
-    memcpy(cmd, s->hinges.u_motor, sizeof(double) * (size_t)s->model->n_total);
+void kc_reference(const kc_hinges *h, int i, double t, double *theta_ref, double *theta_dot_ref) {
+    const kc_piecewise pw = {h->seg_start, h->seg_t0, h->seg_coef};
+    kc_piecewise_eval(&pw, i, t, theta_ref, theta_dot_ref);
+    *theta_dot_ref += h->rate_bias[i];
 }
+
+/* The motor commands at time t, before their limits: the one place they are
+ * built, from the constant u_motor, its time profile (evaluated at t, so at
+ * every stage) and the command held from the flight software. */
+static void motor_commands(const kc_sim *s, double t, double *cmd) {
+    const int n = s->model->n_total;
+    const kc_inputs *in = &s->in;
+    for (int i = 0; i < n; ++i) cmd[i] = s->hinges.u_motor[i] + in->u_cmd[i];
+    if (in->has_u_profile)
+        for (int i = 0; i < n; ++i) {
+            double p, dp;
+            kc_piecewise_eval(&in->u_profile, i, t, &p, &dp);
+            cmd[i] += p;
+        }
+}
+
+void kc_motor_command(const kc_sim *s, double t, double *u) { motor_commands(s, t, u); }
 
 /* DOF i's command goes through limits: it is sampled once per step */
 static int limited(const kc_sim *s, int i) {
@@ -163,16 +180,20 @@ static void stage_motor_torques(kc_sim *s, double t, double *u) {
         if (limited(s, i)) u[i] = s->u_held[i];
 }
 
-/* u_i = motor_i - k_i (theta_i - theta_ref_i(t)) - c_i (theta_dot_i - theta_dot_ref_i(t)) + friction_i(theta_dot_i) */
+/* u_i = motor_i - k_i (theta_i - theta_ref_i(t)) - c_i (theta_dot_i - theta_dot_ref_i(t)) + friction_i(theta_dot_i);
+ * the friction law compares with rate_before and updates the Stribeck flags when update_flags */
 static void hinge_torques(kc_sim *s, double t, const double *motor, const double *theta,
-                          const double *theta_dot, double *u) {
+                          const double *theta_dot, const double *rate_before, int update_flags, double *u) {
     const kc_hinges *h = &s->hinges;
     for (int i = 0; i < s->model->n_total; ++i) {
         double r, rd;
         kc_reference(h, i, t, &r, &rd);
         u[i] = motor[i] - h->k[i] * (theta[i] - r) - h->c[i] * (theta_dot[i] - rd);
-        if (h->act && kc_has_friction(&h->act[i]))
-            u[i] += kc_friction(&h->act[i], theta_dot[i], s->rate_before[i], &s->stribeck[i]);
+        if (h->act && kc_has_friction(&h->act[i])) {
+            int flag = s->stribeck[i];
+            u[i] += kc_friction(&h->act[i], theta_dot[i], rate_before[i], &flag);
+            if (update_flags) s->stribeck[i] = flag;
+        }
     }
 }
 
@@ -183,28 +204,44 @@ static void control_torque(const kc_sim *s, const double sigma[3], const double 
     for (int i = 0; i < 3; ++i) L[i] = -s->K * sBR[i] - s->P * omega[i];
 }
 
-/* xdot at (t, x); the controller torque is the held one when ctrl_period > 0 */
-static int derivative(kc_sim *s, double t, const double *x, double *xdot) {
+/* The hub loads at (t, x): torque about B (B components) and force at B (N
+ * components), each the constant one, its profile and the held command; the
+ * attitude controller's torque is added to L_B (the held one when ctrl_period > 0). */
+static void hub_loads(const kc_sim *s, double t, const double *x, double L_B[3], double F_N[3]) {
+    const kc_inputs *in = &s->in;
+    for (int i = 0; i < 3; ++i) {
+        L_B[i] = s->L_B[i] + in->L_cmd[i];
+        F_N[i] = s->F_N[i] + in->F_cmd[i];
+    }
+    if (in->has_hub_profile)
+        for (int i = 0; i < 3; ++i) {
+            double p, dp;
+            kc_piecewise_eval(&in->hub_profile, i, t, &p, &dp);
+            L_B[i] += p;
+            kc_piecewise_eval(&in->hub_profile, 3 + i, t, &p, &dp);
+            F_N[i] += p;
+        }
+    if (s->controller) {
+        double Lc[3];
+        if (s->ctrl_period > 0.0) memcpy(Lc, s->L_hold, sizeof Lc);
+        else control_torque(s, x + X_SIGMA, x + X_OMEGA, Lc);
+        for (int i = 0; i < 3; ++i) L_B[i] += Lc[i];
+    }
+}
+
+/* xdot at (t, x) for the hinge torques s->u and the given hub loads */
+static int accelerations(kc_sim *s, const double *x, const double L_B[3], const double F_N[3], double *xdot) {
     const kc_model *m = s->model;
     const int n = m->n_total;
     const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
     const double *theta = x + X_THETA, *theta_dot = x + X_THETA + n;
-    double *ws = s->ws, *u = s->u;
-    double BN[9], F_B[3], L_B[3], g_N[3] = {0.0, 0.0, 0.0};
+    double *ws = s->ws;
+    double BN[9], F_B[3], g_N[3] = {0.0, 0.0, 0.0};
     double rddot_B[3], rddot_N[3];
 
-    stage_motor_torques(s, t, s->u_stage);
-    hinge_torques(s, t, s->u_stage, theta, theta_dot, u);
     s->api->kinematics(m, ws, omega, theta, theta_dot);
     mrp_to_dcm(sigma, BN);
-    mat_vec(BN, s->F_N, F_B);
-    for (int i = 0; i < 3; ++i) L_B[i] = s->L_B[i];
-    if (s->controller) {
-        double Lc[3];
-        if (s->ctrl_period > 0.0) memcpy(Lc, s->L_hold, sizeof Lc);
-        else control_torque(s, sigma, omega, Lc);
-        for (int i = 0; i < 3; ++i) L_B[i] += Lc[i];
-    }
+    mat_vec(BN, F_N, F_B);
     if (s->mu > 0.0) { /* point-mass gravity at C, a uniform field on every body */
         double m_sc, c_B[3], cdot_B[3], c_N[3], r_CN[3];
         s->api->mass_props(m, ws, &m_sc, c_B, cdot_B);
@@ -214,7 +251,7 @@ static int derivative(kc_sim *s, double t, const double *x, double *xdot) {
         double f = -s->mu / (r * r * r);
         for (int i = 0; i < 3; ++i) g_N[i] = f * r_CN[i];
     }
-    if (s->api->dynamics(m, ws, F_B, L_B, u, rddot_B, xdot + X_OMEGA, xdot + X_THETA + n) != 0)
+    if (s->api->dynamics(m, ws, F_B, L_B, s->u, rddot_B, xdot + X_OMEGA, xdot + X_THETA + n) != 0)
         return KC_ERR_FACTOR;
     mat_T_vec(BN, rddot_B, rddot_N);
     for (int i = 0; i < 3; ++i) {
@@ -226,8 +263,25 @@ static int derivative(kc_sim *s, double t, const double *x, double *xdot) {
     return 0;
 }
 
+/* xdot at (t, x): every input evaluated at this stage */
+static int derivative(kc_sim *s, double t, const double *x, double *xdot) {
+    const int n = s->model->n_total;
+    double L_B[3], F_N[3];
+    stage_motor_torques(s, t, s->u_stage);
+    hinge_torques(s, t, s->u_stage, x + X_THETA, x + X_THETA + n, s->rate_before, 1, s->u);
+    hub_loads(s, t, x, L_B, F_N);
+    return accelerations(s, x, L_B, F_N, xdot);
+}
+
 int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot) {
     return derivative(s, t, x, xdot);
+}
+
+int kc_sim_derivative_with(kc_sim *s, double t, const double *x, const double *motor,
+                           const double L_B[3], const double F_N[3], double *xdot) {
+    const int n = s->model->n_total;
+    hinge_torques(s, t, motor, x + X_THETA, x + X_THETA + n, x + X_THETA + n, 0, s->u);
+    return accelerations(s, x, L_B, F_N, xdot);
 }
 
 /* ---- recorded quantities ------------------------------------------------- */
@@ -280,19 +334,24 @@ void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *
     memcpy(aux + KC_AUX_L_CTRL, Lc, sizeof Lc);
     memcpy(aux + KC_AUX_SIGMA_BR, sBR, sizeof sBR);
     aux[KC_AUX_M_SC] = m_sc;
+    hub_loads(s, t, x, aux + KC_AUX_L_EXT, aux + KC_AUX_F_EXT);
     /* the command and the torque applied over the step that starts here */
     motor_commands(s, t, motor);
     limit_motor_torques(s, motor, theta_dot, motor + n);
 }
 
-static void record_row(kc_sim *s) {
-    long k = s->next_row;
+static void write_row(kc_sim *s, long k) {
     int nx = kc_sim_nx(s);
+    size_t n = (size_t)s->model->n_total, n2 = (size_t)k * 2 * n;
     s->out_t[k] = s->t;
-    size_t n2 = (size_t)k * 2 * s->model->n_total;
     kc_sim_record(s, s->t, s->x, s->out_x + (size_t)k * nx, s->out_aux + (size_t)k * KC_AUX_N,
                   s->out_ref + n2, s->out_motor + n2);
-    s->next_row = k + 1;
+    if (n && s->model->locked) memcpy(s->out_locked + (size_t)k * n, s->model->locked, n);
+}
+
+static void record_row(kc_sim *s) {
+    write_row(s, s->next_row);
+    s->next_row++;
 }
 
 /* ---- steps ---------------------------------------------------------------- */
@@ -334,6 +393,7 @@ static int advance_rk4(kc_sim *s, long max_steps) {
     double *x = s->x, *xnew = s->xnew;
     long budget = max_steps;
     while (s->step < s->n_steps) {
+        if (s->pause_step > 0 && s->step >= s->pause_step) return KC_PAUSED;
         if (max_steps > 0 && budget-- == 0) return KC_MORE;
         long j = s->step;
         /* time from the step count, not accumulated, so rows sit on the grid */
@@ -409,10 +469,14 @@ static int advance_dopri5(kc_sim *s, long max_steps) {
     int nx = kc_sim_nx(s);
     long budget = max_steps;
     while (s->next_row < s->n_out) {
+        int pause = s->t_pause > 0.0;
+        /* a pause within round-off of where the steps landed (a recorded row) is here */
+        if (pause && s->t >= s->t_pause - 1e-12 * fmax(1.0, fabs(s->t_pause))) return KC_PAUSED;
         if (max_steps > 0 && budget-- == 0) return KC_MORE;
         double target = s->t_out[s->next_row];
         int hold = s->controller && s->ctrl_period > 0.0;
         if (hold && s->next_sample < target) target = s->next_sample;
+        if (pause && s->t_pause < target) target = s->t_pause;
         double h = s->h, t = s->t;
         int clipped = 0;
         if (t + h >= target - 1e-12 * fabs(target) - 1e-300) { h = target - t; clipped = 1; }
@@ -437,7 +501,8 @@ static int advance_dopri5(kc_sim *s, long max_steps) {
             s->k1_valid = 0;
         }
         if (!all_finite(s->x, nx)) { s->failed_t = s->t; return KC_ERR_NONFINITE; }
-        if (hold && s->t >= s->next_sample) {
+        /* a sample within round-off of where the step landed (a recorded row) is due now */
+        if (hold && s->t >= s->next_sample - 1e-12 * fmax(1.0, s->next_sample)) {
             sample_controller(s);
             s->k1_valid = 0;
             long k = (long)floor(s->t / s->ctrl_period + 0.5) + 1;
@@ -446,6 +511,18 @@ static int advance_dopri5(kc_sim *s, long max_steps) {
         if (s->t >= s->t_out[s->next_row]) record_row(s);
     }
     return KC_DONE;
+}
+
+void kc_sim_set_state(kc_sim *s, const double *x) {
+    memcpy(s->x, x, sizeof(double) * (size_t)kc_sim_nx(s));
+    switch_mrp(s->x);
+    s->k1_valid = 0;
+}
+
+void kc_sim_inputs_changed(kc_sim *s) {
+    s->k1_valid = 0;
+    hold_motor_torques(s, s->t, s->x);
+    if (s->next_row > 0 && s->out_t[s->next_row - 1] == s->t) write_row(s, s->next_row - 1);
 }
 
 int kc_sim_start(kc_sim *s, const double *x0) {

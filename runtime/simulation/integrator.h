@@ -27,6 +27,7 @@
 #define KC_ERR_FACTOR (-1)    /* the kernel could not factor a mass matrix */
 #define KC_ERR_NONFINITE (-2) /* the state became NaN or infinite */
 #define KC_ERR_STEP (-3)      /* dopri5: the step size fell below round-off */
+#define KC_PAUSED 2           /* reached the pause (flight software, events) */
 
 #define KC_PROFILE_COEFS 6    /* theta_ref = sum_k c_k (t - t0)^k, k = 0..5 */
 
@@ -40,7 +41,29 @@
 #define KC_AUX_L_CTRL 14
 #define KC_AUX_SIGMA_BR 17
 #define KC_AUX_M_SC 20
-#define KC_AUX_N 21
+#define KC_AUX_L_EXT 21       /* total torque about B applied to the hub (B components) */
+#define KC_AUX_F_EXT 24       /* total force at B applied to the hub (N components) */
+#define KC_AUX_N 27
+
+/* piecewise polynomials of time, one per channel: channel i owns segments
+ * start[i] .. start[i+1]-1, each sum_k coef[k] (t - t0)^k; before the first
+ * segment the first holds, after the last the last */
+typedef struct kc_piecewise {
+    const int *start;
+    const double *t0;
+    const double *coef;             /* KC_PROFILE_COEFS per segment, increasing powers */
+} kc_piecewise;
+
+/* time-varying inputs besides the references: profiles and held commands */
+typedef struct kc_inputs {
+    int has_u_profile;              /* motor torque profile per hinge (n_total channels) */
+    kc_piecewise u_profile;
+    int has_hub_profile;            /* 6 channels: torque about B (B), then force at B (N) */
+    kc_piecewise hub_profile;
+    double *u_cmd;                  /* n_total: held motor command (flight software), owned by the caller */
+    double L_cmd[3];                /* held torque about B (B components) */
+    double F_cmd[3];                /* held force at B (N components) */
+} kc_inputs;
 
 typedef struct kc_hinges {
     const double *k, *c, *u_motor;  /* n_total each */
@@ -54,7 +77,7 @@ typedef struct kc_hinges {
 typedef struct kc_sim {
     /* model and inputs (owned by the caller) */
     const kc_api *api;
-    const kc_model *model;
+    const kc_model *model;          /* its locked flags may change between calls (lock events) */
     kc_hinges hinges;
     double mu;                      /* 0: no gravity */
     double L_B[3];                  /* constant torque about B, B components */
@@ -62,6 +85,7 @@ typedef struct kc_sim {
     int controller;                 /* 0: none, 1: MRP PD */
     double K, P, sigma_RN[3];
     double ctrl_period;             /* 0: every stage; > 0: zero-order hold */
+    kc_inputs in;
 
     /* time grid */
     int method;                     /* KC_RK4 or KC_DOPRI5 */
@@ -81,6 +105,7 @@ typedef struct kc_sim {
     double *out_ref;                /* n_out x 2 n_total: theta_ref, then theta_dot_ref */
     double *out_motor;              /* n_out x 2 n_total: motor command, then applied motor torque */
     int *stribeck;                  /* n_total Stribeck flags of the friction law (actuators.h) */
+    unsigned char *out_locked;      /* n_out x n_total: the locked flags */
 
     /* scratch (owned by the caller, kc_sim_scratch_doubles long) */
     double *scratch;
@@ -100,6 +125,8 @@ typedef struct kc_sim {
     int k1_valid;                   /* dopri5: FSAL derivative at (t, x) is current */
     double L_hold[3];
     double failed_t;                /* time of a failure */
+    long pause_step;                /* rk4: pause after this step (<= 0: never) */
+    double t_pause;                 /* dopri5: pause at this time (<= 0: never) */
 } kc_sim;
 
 int kc_sim_nx(const kc_sim *s);
@@ -116,7 +143,22 @@ int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot);
 /* the recorded quantities at (t, x) */
 void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref,
                    double *motor);
+/* state derivative at a recorded row (t, x) with its applied motor torques and hub
+ * loads; spring-damper from the references at t, friction from the row's rates
+ * (the Stribeck flags read, not changed) */
+int kc_sim_derivative_with(kc_sim *s, double t, const double *x, const double *motor,
+                           const double L_B[3], const double F_N[3], double *xdot);
+/* replace the state at the current time (after an event); rows already written stay */
+void kc_sim_set_state(kc_sim *s, const double *x);
+/* after new commands or locks at the current time: the derivative at (t, x) is
+ * recomputed, held motor torques are taken again, and a row already written at
+ * this time is written again with them */
+void kc_sim_inputs_changed(kc_sim *s);
 /* reference theta_ref, theta_dot_ref of DOF i at time t */
 void kc_reference(const kc_hinges *h, int i, double t, double *theta_ref, double *theta_dot_ref);
+/* channel i of a piecewise polynomial and its time derivative at t */
+void kc_piecewise_eval(const kc_piecewise *pw, int i, double t, double *p, double *dp);
+/* the motor command of every hinge at t, before its limits: u_motor + profile + held command */
+void kc_motor_command(const kc_sim *s, double t, double *u);
 
 #endif
