@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..derivation.model import ModelError, _scalar
+from ..derivation.model import ModelError, as_scalar
 from .profiles import DEGREE, Segment
 
 
@@ -84,7 +84,7 @@ class LockEvent:
     locked: bool
 
     def __post_init__(self):
-        object.__setattr__(self, "t", _scalar(self.t, "t"))
+        object.__setattr__(self, "t", as_scalar(self.t, "t"))
         if not self.t > 0.0:
             raise ModelError("t", f"an event happens at t > 0, got {self.t}")
         if not isinstance(self.locked, bool):

@@ -135,35 +135,17 @@ def _knots(t: Table, keys: tuple, folder: Path) -> dict:
                 out[key] = Linear(times, values[:, col:col + width[key]])
             col += width[key]
         return out
-    times = t.data.get("t")
-    t.read.add("t")
+    times = t.numbers("t", None)
     given = [key for key in keys if t.has(key)]
     if times is None or not given:
         raise ModelError(t.key("t" if times is None else keys[0]),
                          f"missing required key (knots t and {' or '.join(keys)}, or a csv file)")
-    _numbers(t, "t", times, 1)
     out = {}
     for key in given:
-        values = t.data[key]
-        t.read.add(key)
-        _numbers(t, key, values, width[key])
+        values = t.numbers(key) if width[key] == 1 else t.rows3(key)
         with within(t.key(key)):
-            out[key] = Linear(np.asarray(times, float), np.asarray(values, float).reshape(-1, width[key]))
+            out[key] = Linear(times, values)
     return out
-
-
-def _numbers(t: Table, key: str, values, columns: int) -> None:
-    """A non-empty array of numbers (columns = 1) or of arrays of ``columns`` numbers."""
-    def number(v):
-        return isinstance(v, (int, float)) and not isinstance(v, bool)
-    ok = isinstance(values, list) and len(values) > 0
-    if ok and columns == 1:
-        ok = all(number(v) for v in values)
-    elif ok:
-        ok = all(isinstance(r, list) and len(r) == columns and all(number(v) for v in r) for r in values)
-    if not ok:
-        what = "numbers" if columns == 1 else f"arrays of {columns} numbers"
-        raise ModelError(t.key(key), f"expected a non-empty array of {what}")
 
 
 def _inputs(t: Table, folder: Path) -> Inputs:
@@ -204,14 +186,12 @@ def _sun(t: Table) -> Sun:
 def _output(t: Table, sun: Sun | None) -> Output:
     bodies = ()
     if t.has("bodies"):
-        v = t.data["bodies"]
-        t.read.add("bodies")
-        if v == "all":
-            bodies = "all"
-        elif isinstance(v, list) and all(isinstance(x, str) for x in v):
-            bodies = tuple(v)
-        else:
-            raise ModelError(t.key("bodies"), f'expected "all" or an array of body names, got {v!r}')
+        try:
+            bodies = t.strings("bodies")
+        except ModelError:
+            bodies = t.string("bodies", None)
+            if bodies != "all":
+                raise ModelError(t.key("bodies"), 'expected "all" or an array of body names') from None
     loads = t.boolean("hinge_loads", False)
     if loads and not bodies:
         raise ModelError(t.key("hinge_loads"), "hinge loads are written for the output bodies: "

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..derivation.model import ModelError, _vec
+from ..derivation.model import ModelError, as_vector3
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ class EndEffectorOutput:
     point_S: np.ndarray
 
     def __post_init__(self):
-        object.__setattr__(self, "point_S", _vec(self.point_S, "point_S"))
+        object.__setattr__(self, "point_S", as_vector3(self.point_S, "point_S"))
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ class PanelOutput:
     normal_S: np.ndarray
 
     def __post_init__(self):
-        n = _vec(self.normal_S, "normal_S")
+        n = as_vector3(self.normal_S, "normal_S")
         norm = float(np.linalg.norm(n))
         if not norm > 0.0:
             raise ModelError("normal_S", "must be a nonzero vector")
@@ -69,12 +69,12 @@ class Sun:
         if (self.direction_N is None) == (self.r_SunN_N is None):
             raise ModelError("sun", "give direction_N or r_SunN_N (one of them)")
         if self.direction_N is not None:
-            d = _vec(self.direction_N, "direction_N")
+            d = as_vector3(self.direction_N, "direction_N")
             if not np.linalg.norm(d) > 0.0:
                 raise ModelError("direction_N", "must be a nonzero vector")
             object.__setattr__(self, "direction_N", d / np.linalg.norm(d))
         else:
-            object.__setattr__(self, "r_SunN_N", _vec(self.r_SunN_N, "r_SunN_N"))
+            object.__setattr__(self, "r_SunN_N", as_vector3(self.r_SunN_N, "r_SunN_N"))
 
 
 @dataclass(frozen=True)

@@ -145,6 +145,24 @@ class Table:
                 raise ModelError(f"{self.key(key)}[{i}]", f"expected a number, got {x!r}")
         return [float(x) for x in values]
 
+    def numbers(self, key: str, default=_MISSING):
+        """A non-empty array of numbers (the knots of a profile, say)."""
+        return self._typed(key, default, lambda v: isinstance(v, list) and len(v) > 0 and
+                           all(_is_number(x) for x in v), "a non-empty array of numbers",
+                           lambda v: np.array(v, float))
+
+    def rows3(self, key: str, default=_MISSING):
+        """A non-empty array of arrays of 3 numbers, as an (n, 3) array."""
+        return self._typed(key, default, lambda v: isinstance(v, list) and len(v) > 0 and
+                           all(isinstance(r, list) and len(r) == 3 and all(_is_number(x) for x in r)
+                               for r in v),
+                           "a non-empty array of arrays of 3 numbers", lambda v: np.array(v, float))
+
+    def strings(self, key: str, default=_MISSING):
+        """An array of strings, as a tuple."""
+        return self._typed(key, default, lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v),
+                           "an array of strings", tuple)
+
     def vector(self, key: str, default=_MISSING):
         return self._typed(key, default, lambda v: _is_array(v, 3, _is_number),
                            "an array of 3 numbers", _floats)
