@@ -339,25 +339,49 @@ class ChainPartials:
     r_S: np.ndarray
 
 
-def chain_partials(chain: Chain, theta: np.ndarray) -> ChainPartials:
-    """The chain's forward pass (frames and points from the hub outward) and
-    its partial-velocity table."""
+@dataclass(frozen=True)
+class ChainFrames:
+    """The chain's forward pass at angles theta of shape (..., n) (one
+    configuration, or one per row), B components: [B S_j] dcm_BS (..., n, 3, 3),
+    hinge points r_S and centers of mass r_Sc from B and spin axes s (..., n, 3)
+    (Eqs. 17, 27)."""
+
+    dcm_BS: np.ndarray
+    r_S: np.ndarray
+    r_Sc: np.ndarray
+    s: np.ndarray
+
+
+def chain_frames(chain: Chain, theta) -> ChainFrames:
+    """Frames and points from the hub outward (module docstring of ChainFrames);
+    vectorized over the leading axes of theta."""
+    theta = np.asarray(theta, float)
+    lead = theta.shape[:-1]
     n = chain.n
-    s = np.zeros((n, 3)); r_S = np.zeros((n, 3)); r_Sc = np.zeros((n, 3))
-    I = np.zeros((n, 3, 3)); m = np.zeros(n)
-    dcm_BP, r_P = np.eye(3), np.zeros(3)
+    dcm_BS = np.zeros(lead + (n, 3, 3)); r_S = np.zeros(lead + (n, 3))
+    r_Sc = np.zeros(lead + (n, 3)); s = np.zeros(lead + (n, 3))
+    dcm_BP, r_P = np.broadcast_to(np.eye(3), lead + (3, 3)), np.zeros(lead + (3,))
     for i, b in enumerate(chain.bodies):
-        r_S[i] = r_P + dcm_BP @ b.r_SP_P
-        ct, st = np.cos(theta[i]), np.sin(theta[i])
+        r_S[..., i, :] = r_P + dcm_BP @ b.r_SP_P
+        ct, st = np.cos(theta[..., i])[..., None, None], np.sin(theta[..., i])[..., None, None]
         sx = np.array([[0, -b.s_hat_S[2], b.s_hat_S[1]], [b.s_hat_S[2], 0, -b.s_hat_S[0]],
                        [-b.s_hat_S[1], b.s_hat_S[0], 0]])
         dcm_SS0 = ct * np.eye(3) - st * sx + (1 - ct) * np.outer(b.s_hat_S, b.s_hat_S)
-        dcm_BS = dcm_BP @ (dcm_SS0 @ b.dcm_S0P).T
-        s[i] = dcm_BS @ b.s_hat_S
-        r_Sc[i] = r_S[i] + dcm_BS @ b.r_ScS_S
-        I[i] = dcm_BS @ b.I_Sc_S @ dcm_BS.T
-        m[i] = b.mass
-        dcm_BP, r_P = dcm_BS, r_S[i]
+        D = dcm_BP @ np.swapaxes(dcm_SS0 @ b.dcm_S0P, -1, -2)
+        dcm_BS[..., i, :, :] = D
+        s[..., i, :] = D @ b.s_hat_S
+        r_Sc[..., i, :] = r_S[..., i, :] + D @ b.r_ScS_S
+        dcm_BP, r_P = D, r_S[..., i, :]
+    return ChainFrames(dcm_BS, r_S, r_Sc, s)
+
+
+def chain_partials(chain: Chain, theta: np.ndarray) -> ChainPartials:
+    """The chain's forward pass (``chain_frames``) and its partial-velocity table."""
+    n = chain.n
+    f = chain_frames(chain, theta)
+    s, r_S, r_Sc = f.s, f.r_S, f.r_Sc
+    I = np.array([D @ b.I_Sc_S @ D.T for D, b in zip(f.dcm_BS, chain.bodies)]).reshape(n, 3, 3)
+    m = np.array([b.mass for b in chain.bodies], float)
     outboard = np.tril(np.ones((n, n)))  # [j, a] = 1 when body j is outboard of (or is) hinge a
     V = np.cross(s[None, :, :], r_Sc[:, None, :] - r_S[None, :, :]) * outboard[:, :, None]
     W = np.broadcast_to(s[None, :, :], (n, n, 3)) * outboard[:, :, None]

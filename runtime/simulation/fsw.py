@@ -24,7 +24,7 @@ import numpy as np
 
 from ..derivation.model import ModelError
 from ..scenario import MULTIPLE_TOL, steps_in
-from .outputs import body_states, component_outputs, workspace_rows
+from .outputs import body_states, component_outputs, frames_rows, workspace_rows
 
 
 @dataclass(frozen=True)
@@ -202,7 +202,8 @@ def _row_outputs(scenario):
         U = sm.record(sm.t, x)[3][n:2 * n].reshape(1, -1) if n else np.zeros((1, 1))  # applied
         zeros = np.zeros((1, 3))
         ws, _ = workspace_rows(sm, np.array([sm.t]), X, U, zeros, zeros, sm.locked[None, :], False)
-        states = body_states(ws, X[:, 0:3], X[:, 3:6], X[:, 6:9], X[:, 9:12])
+        states = body_states(ws, frames_rows(scenario.model, X[:, 12:12 + n]), X[:, 0:3], X[:, 3:6],
+                             X[:, 6:9], X[:, 9:12])
         rows = component_outputs(scenario.output, scenario.model, states, X[:, 12 + n:12 + 2 * n], U)
         return {key: value[0] for key, value in rows.items()}
 

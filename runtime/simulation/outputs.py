@@ -1,13 +1,15 @@
 """The interface layer's outputs (issue 12): per-body states, hinge reaction
 loads and component outputs, computed from recorded rows.
 
-The kernel's own forward pass (phase 1, Eqs. 17-30) already holds, per body,
-its hinge point, center of mass, [B S_i] and inertial angular velocity in B
-components; the loop's stage derivative at a row leaves the hub and hinge
-accelerations and the per-body velocity-product accelerations in the
-workspace too.  This module reads those slots (by the layout of
-``templates.layout``) for every row and turns them into inertial outputs;
-nothing here integrates or has dynamics of its own.
+The frames and points of every body at every row come from the chain's one
+forward pass (``derivation.model.chain_frames``, vectorized over the rows);
+velocities and accelerations from the kernel's own phase 1 and the loop's
+stage derivative at the row, which leave, per body, its inertial angular
+velocity, the B-frame velocity of its center of mass and its velocity-product
+accelerations, and the hub and hinge accelerations, in the workspace.  This
+module reads those slots (by the layout of ``templates.layout``) and turns
+them into inertial outputs; nothing here integrates or has dynamics of its
+own.
 
 Hinge reaction loads: the force and the torque about S_i that body i's
 parent transmits through hinge i to bodies i..N of the chain (Newton-Euler
@@ -22,12 +24,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..attitude import dcm_to_mrp_rows, mrp_to_dcm_rows
+from ..derivation.model import chain_frames
 from ..templates.layout import BODY_SLOTS, HUB_SLOTS, block_size, offsets
 
 _BODY = {o["name"]: o for o in offsets(BODY_SLOTS)}
 _HUB = {o["name"]: o for o in offsets(HUB_SLOTS)}
 # the body slots read here, in this order
-_READ = ("S", "R_S", "R_SC", "DCM_BS", "I_SC", "OMEGA_SN", "RPRIME_SC", "ACC_BIAS", "ALPHA_BIAS")
+_READ = ("S", "R_S", "R_SC", "I_SC", "OMEGA_SN", "RPRIME_SC", "ACC_BIAS", "ALPHA_BIAS")
 
 
 def _hub_slot(hub: np.ndarray, name: str) -> np.ndarray:
@@ -53,7 +56,16 @@ def workspace_rows(sm, t, X, U, L, F, locked, dynamics: bool):
     return out, xdot
 
 
-def body_states(ws: dict, r_BN_N, v_BN_N, sigma_BN, omega_BN_B) -> dict:
+def frames_rows(model, theta) -> np.ndarray:
+    """[B S_i] of every body at every row, (K, n, 3, 3)."""
+    parts, lo = [], 0
+    for ch in model.chains:
+        parts.append(chain_frames(ch, theta[:, lo:lo + ch.n]).dcm_BS)
+        lo += ch.n
+    return np.concatenate(parts, axis=1) if parts else np.zeros(theta.shape[:1] + (0, 3, 3))
+
+
+def body_states(ws: dict, dcm_BS, r_BN_N, v_BN_N, sigma_BN, omega_BN_B) -> dict:
     """Per body, N components unless named: hinge point r_SN_N, center of mass
     r_ScN_N and its velocity v_ScN_N, attitude [S N] (dcm_SN) and sigma_SN,
     angular velocity omega_SN_S; (K, n, 3) each, dcm_SN (K, n, 3, 3)."""
@@ -62,7 +74,7 @@ def body_states(ws: dict, r_BN_N, v_BN_N, sigma_BN, omega_BN_B) -> dict:
     r_S, r_Sc = ws["R_S"], ws["R_SC"]
     # inertial velocity of Sc relative to B: r' + omega_B x r (Eq. 22 plus transport)
     v_Sc_B = ws["RPRIME_SC"] + np.cross(omega_BN_B[:, None, :], r_Sc)
-    SB = np.swapaxes(ws["DCM_BS"], -1, -2)                           # [S B]
+    SB = np.swapaxes(dcm_BS, -1, -2)                                 # [S B]
     dcm_SN = SB @ np.swapaxes(NB, -1, -2)[:, None]                   # [S B][B N]
     return dict(
         r_SN_N=r_BN_N[:, None, :] + to_N(r_S),
@@ -74,7 +86,7 @@ def body_states(ws: dict, r_BN_N, v_BN_N, sigma_BN, omega_BN_B) -> dict:
     )
 
 
-def hinge_loads(model, ws: dict, theta_ddot) -> tuple[np.ndarray, np.ndarray]:
+def hinge_loads(model, ws: dict, dcm_BS, theta_ddot) -> tuple[np.ndarray, np.ndarray]:
     """(F_hinge_S, L_hinge_S), (K, n, 3): the force at S_i and the torque about
     S_i that hinge i transmits to bodies i..N of its chain (module docstring),
     S_i components."""
@@ -105,7 +117,7 @@ def hinge_loads(model, ws: dict, theta_ddot) -> tuple[np.ndarray, np.ndarray]:
             N_sum = N_sum + nj[:, i - lo] + np.cross(r_Sc[:, i], f[:, i - lo])
             F[:, i] = F_sum
             L[:, i] = N_sum - np.cross(r_S[:, i], F_sum)                # moved to S_i
-    SB = np.swapaxes(ws["DCM_BS"], -1, -2)
+    SB = np.swapaxes(dcm_BS, -1, -2)
     return np.einsum("knab,knb->kna", SB, F), np.einsum("knab,knb->kna", SB, L)
 
 
@@ -157,7 +169,8 @@ def outputs(scenario, sm, t, X, U, L, F, locked) -> dict:
     n = model.n_total
     loads = output.hinge_loads
     ws, xdot = workspace_rows(sm, t, X, U, L, F, locked, dynamics=loads)
-    states = body_states(ws, X[:, 0:3], X[:, 3:6], X[:, 6:9], X[:, 9:12])
+    dcm_BS = frames_rows(model, X[:, 12:12 + n])
+    states = body_states(ws, dcm_BS, X[:, 0:3], X[:, 3:6], X[:, 6:9], X[:, 9:12])
     sel = output.body_indices(model.dof_names)
     out = {}
     if sel:
@@ -165,7 +178,7 @@ def outputs(scenario, sm, t, X, U, L, F, locked) -> dict:
             out[key] = np.ascontiguousarray(states[key][:, sel])
         out["output_bodies"] = np.array([model.dof_names[i] for i in sel], dtype=str).reshape(-1)
         if loads:
-            F_S, L_S = hinge_loads(model, ws, xdot[:, 12 + n:12 + 2 * n])
+            F_S, L_S = hinge_loads(model, ws, dcm_BS, xdot[:, 12 + n:12 + 2 * n])
             out["F_hinge_S"] = np.ascontiguousarray(F_S[:, sel])
             out["L_hinge_S"] = np.ascontiguousarray(L_S[:, sel])
     out.update(component_outputs(output, model, states, X[:, 12 + n:12 + 2 * n], U))
