@@ -252,3 +252,28 @@ def test_bad_output_tables_name_the_key(extra, where, what):
     with pytest.raises(ModelError) as err:
         from_dict(tomllib.loads(_FILE.format(extra=extra)))
     assert where in str(err.value) and what in str(err.value)
+
+
+def test_interface_trajectory_keys_are_documented():
+    """Every key a run with every output and input writes is in the format
+    reference (docs/scenario-format.md, 'Trajectory keys of the interface
+    layer'), component keys under their <name>. prefix."""
+    import re
+
+    from kanechain.scenario.inputs import Inputs, Linear, LockEvent
+    from .support import ROOT
+    sc = random_scenario(15, (3, 2), gravity=False, duration=0.04, dt=1e-3, output_dt=0.01, spring=False)
+    names = sc.model.dof_names
+    out = Output(bodies="all", hinge_loads=True, wheels=(WheelOutput("w", names[3]),),
+                 end_effectors=(EndEffectorOutput("tip", "chain1", [0, 0, 1]),),
+                 panels=(PanelOutput("p", names[4], [0.0, 0.0, 1.0]),), sun=Sun(direction_N=[1, 0, 0]))
+    inputs = Inputs(hub_torque=Linear([0, 1], [[0, 0, 0], [1, 0, 0]]),
+                    events=(LockEvent(names[0], 0.02, True),))
+    tr = run(dataclasses.replace(sc, output=out, inputs=inputs))
+    text = (ROOT / "docs" / "scenario-format.md").read_text(encoding="utf-8")
+    body = text.split("### Trajectory keys of the interface layer", 1)[1].split("\n## ", 1)[0]
+    documented = set(re.findall(r"^\| `([^`]+)`", body, flags=re.M)) | set(
+        re.findall(r"`(<name>\.[A-Za-z_]+)`", body))
+    for key in tr.extra:
+        name = re.sub(r"^(w|tip|p)\.", "<name>.", key)
+        assert name in documented, f"{key} is not documented"
