@@ -63,8 +63,10 @@ def test_body_states_against_pinocchio_forward_kinematics(general_run):
         pin.forwardKinematics(pm, data, inp.q, inp.v)
         for i, body in enumerate(bodies):
             M = data.oMi[i + 2]               # universe, hub, then the bodies in order
-            np.testing.assert_allclose(e["r_SN_N"][k, i], M.translation, rtol=0, atol=1e-9)
-            np.testing.assert_allclose(e["r_ScN_N"][k, i], M.act(body.r_ScS_S), rtol=0, atol=1e-9)
+            # relative to B (7e6 m away: the absolute positions agree to their last bit)
+            r_B = tr.r_BN_N[k]
+            np.testing.assert_allclose(e["r_SN_N"][k, i] - r_B, M.translation - r_B, rtol=0, atol=1e-8)
+            np.testing.assert_allclose(e["r_ScN_N"][k, i] - r_B, M.act(body.r_ScS_S) - r_B, rtol=0, atol=1e-8)
             np.testing.assert_allclose(mrp_to_dcm(e["sigma_SN"][k, i]), M.rotation.T, atol=1e-13)
             np.testing.assert_allclose(e["omega_SN_S"][k, i], data.v[i + 2].angular, atol=1e-13)
     assert np.all(np.linalg.norm(e["sigma_SN"], axis=-1) <= 1.0)
