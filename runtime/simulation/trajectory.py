@@ -21,9 +21,15 @@ SPEC_KEYS = {
     "E_rot": None, "H_rot_N": 3,
 }
 
+# per-DOF arrays (K, n_total): their CSV columns are named after the DOFs
+DOF_KEYS = ("theta", "theta_dot", "theta_ref", "theta_dot_ref", "u_command", "u_applied")
+
 
 @dataclass
 class Trajectory:
+    """A run's recorded rows: one named array per key of the trajectory file
+    (docs/scenario-format.md), ``save`` (.npz) and ``to_csv``."""
+
     t: np.ndarray
     r_BN_N: np.ndarray
     v_BN_N: np.ndarray
@@ -58,9 +64,8 @@ class Trajectory:
     def n_total(self) -> int:
         return self.theta.shape[1]
 
-    def save(self, path) -> None:
-        """Write the .npz atomically (nothing is left behind on failure)."""
-        path = Path(path)
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The trajectory file's keys and arrays (docs/scenario-format.md)."""
         arrays = {k: getattr(self, k) for k in SPEC_KEYS}
         arrays["dof_names"] = np.asarray(self.dof_names, dtype=str).reshape(-1)
         arrays.update(format=np.int64(FORMAT), name=np.str_(self.name), m_sc=np.float64(self.m_sc),
@@ -72,9 +77,37 @@ class Trajectory:
             if getattr(self, key) is not None:
                 arrays[key] = getattr(self, key)
         arrays.update(self.extra)
-        with atomic_path(path) as tmp:
+        return arrays
+
+    def save(self, path) -> None:
+        """Write the .npz atomically (nothing is left behind on failure)."""
+        arrays = self.arrays()
+        with atomic_path(Path(path)) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(fh, **arrays)
+
+    def to_csv(self, path) -> None:
+        """Write the per-row arrays as CSV, atomically: one row per recorded
+        time, one column per component, headed ``t``, ``r_BN_N[1]``, ...,
+        ``theta(arm.body[1])``, ... (docs/scenario-format.md, "CSV").  The
+        scalars (``m_sc``, ``mu``, ...) are in the .npz only."""
+        K = len(self.t)
+        names = [str(n) for n in np.asarray(self.dof_names).reshape(-1)]
+        header, columns = [], []
+        for key, a in self.arrays().items():
+            a = np.asarray(a)
+            if a.ndim == 0 or a.shape[0] != K or a.ndim > 2 or not np.issubdtype(a.dtype, np.number):
+                continue
+            if a.ndim == 1:
+                header.append(key)
+                columns.append(a.astype(float))
+                continue
+            labels = (names if key in DOF_KEYS else [str(j) for j in range(1, a.shape[1] + 1)])
+            header += [f"{key}({n})" if key in DOF_KEYS else f"{key}[{n}]" for n in labels]
+            columns += list(a.astype(float).T)
+        with atomic_path(Path(path)) as tmp:
+            np.savetxt(tmp, np.column_stack(columns), delimiter=",", fmt="%.17g",
+                       header=",".join(header), comments="")
 
 
 def load(path) -> Trajectory:
