@@ -5,31 +5,41 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 VPIP    := $(VENV)/bin/pip
 
-.PHONY: install test demo check-derivation derive bench scenarios clean
+.PHONY: install install-run test demo check-derivation derive bench scenarios clean
 
+# The venv's own pip (Python 3.11's) installs all of this; no upgrade, which
+# would cost a download on every fresh clone.
 $(VENV)/bin/activate:
 	$(PY) -m venv $(VENV)
-	$(VPIP) install -q --upgrade pip
 
 # An editable install: the package's Python files are imported from this
 # working tree, so plain `pytest` tests what is checked out.  The compiled
 # extensions are built in place (next to their sources, in generated/ and
 # runtime/simulation/); rebuild only when their sources or the build
 # settings changed.
-COMPILED := pyproject.toml templates/build.py $(shell find runtime generated \
+COMPILED := pyproject.toml setup.py templates/build.py $(shell find runtime generated \
 	-name '*.pyx' -o -name '*.pxd' -o -name '*.c' -o -name '*.h' 2>/dev/null)
 
-$(VENV)/.installed: $(VENV)/bin/activate $(COMPILED)
-	$(VPIP) install -q -e ".[test]"
+# What a run needs and nothing else (pyproject.toml's dependencies), as a
+# user installs it (a plain, not editable, install): make demo.
+$(VENV)/.installed-run: $(VENV)/bin/activate $(COMPILED)
+	$(VPIP) install -q .
 	touch $@
 
+# Everything the suite uses on top (the test extra: SciPy, SymPy, Jinja2,
+# pytest, hypothesis, Basilisk, Pinocchio); it covers the runtime install.
+$(VENV)/.installed: $(VENV)/bin/activate $(COMPILED)
+	$(VPIP) install -q -e ".[test]"
+	touch $@ $(VENV)/.installed-run
+
+install-run: $(VENV)/.installed-run
 install: $(VENV)/.installed
 
 test: install
 	$(VPY) -m pytest -q tests
 
 # the paper's robotic-arm scenario end to end: run, summary, figures in out/demo
-demo: install
+demo: install-run
 	$(VPY) scenarios/paper.py arm --out out/demo
 
 check-derivation: install

@@ -22,11 +22,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..derivation.model import chain_partials
 from ..scenario import Scenario
 from .modes import Modes
+from .needs_scipy import Rotation
 from .plotting import finish, pyplot
 
 REACH = 0.2        # the largest point displacement drawn, relative to the drawing's size

@@ -20,11 +20,11 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import least_squares, nnls
 
 from ..components import flexible_panel
 from ..derivation.model import Chain, Hub, Model, ModelError
 from . import modes as modal
+from .needs_scipy import least_squares, nnls
 from .second_order import SecondOrderSystem, structural_system
 
 MAX_TARGETS = 3

@@ -19,8 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
+from .needs_scipy import linalg
 from .second_order import SecondOrderSystem
 
 HUB_DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
@@ -78,7 +78,7 @@ def _condensed(system: SecondOrderSystem):
     if len(R) == 0:
         return R, E, M[np.ix_(E, E)], np.zeros((0, len(E)))
     # x_R = -M_RR^-1 M_RE x_E (M_RR is a principal block of a positive definite M)
-    back = -scipy.linalg.solve(M[np.ix_(R, R)], M[np.ix_(R, E)], assume_a="pos")
+    back = -linalg.solve(M[np.ix_(R, R)], M[np.ix_(R, E)], assume_a="pos")
     return R, E, M[np.ix_(E, E)] + M[np.ix_(E, R)] @ back, back
 
 
@@ -96,7 +96,7 @@ def eigenpairs(system: SecondOrderSystem):
     I, Z = np.eye(n), np.zeros((n, n))
     A = np.block([[Z, I], [-system.K[np.ix_(E, E)], -system.C[np.ix_(E, E)]]])
     B = np.block([[I, Z], [Z, M_E]])
-    lam, z = scipy.linalg.eig(A, B)
+    lam, z = linalg.eig(A, B)
     # the n_zero exact zeros (K x = 0 with C x != 0) are the smallest |lambda|
     order = np.argsort(np.abs(lam))
     lam, z = lam[order[n_zero:]], z[:, order[n_zero:]]
