@@ -99,12 +99,18 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Gravity:
-    """Point-mass central body at N, evaluated at the system center of mass C."""
+    """Point-mass central body at N, evaluated at the system center of mass C
+    (a uniform field on every body); with ``gradient`` each body (and the hub)
+    feels it at its own center of mass and through its own inertia
+    (MacCullagh's potential, ``integrator.c``: gravity_part)."""
 
     mu: float
+    gradient: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "mu", as_scalar(self.mu, "mu"))
+        if not isinstance(self.gradient, bool):
+            raise ModelError("gradient", f"expected true or false, got {self.gradient!r}")
         if not self.mu > 0.0:
             raise ModelError("mu", f"must be > 0, got {self.mu}")
 
@@ -272,6 +278,8 @@ class Scenario:
             why.append("external torque profile")
         if self.inputs.hub_force is not None:
             why.append("external force profile")
+        if self.gravity is not None and self.gravity.gradient:
+            why.append("gravity gradient (E_orb + E_rot + V_gg and H_orb_N + H_rot_N are conserved)")
         if any(ev.locked for ev in self.inputs.events):
             why.append("lock events (inelastic)")
         if self.controller is not None:
@@ -292,6 +300,7 @@ _AFFECTS = {
     "attitude controller": ("E_rot", "H_rot_N"),
     "external force": QUANTITIES,
     "lock events": ("E_rot",),
+    "gravity gradient": QUANTITIES,
     "friction": ("E_rot",),
     "flight software": QUANTITIES,
 }

@@ -35,7 +35,7 @@ from .tables import Keys, Table, hinge_inputs
 # -- the keys the loader's own readers read ------------------------------------
 
 SIMULATION = Keys("[simulation]", ("duration", "dt", "integrator", "output_dt", "rtol", "atol"))
-GRAVITY = Keys("[gravity]", ("mu",))
+GRAVITY = Keys("[gravity]", ("mu", "gradient"))
 ORBIT = Keys("[hub.orbit]", ("a", "e", "i", "raan", "argp", "f"))
 CONTROLLER = Keys("[hub.controller]", ("type", "sigma_RN", "K", "P", "T", "xi", "period"))
 HUB = Keys("[hub]", ("mass", "I_Bc_B", "r_BcB_B", "sigma_BN", "omega_BN_B", "r_BN_N", "v_BN_N",
@@ -87,9 +87,10 @@ def from_dict(data: dict, folder: Path | None = None) -> Scenario:
     gravity = None
     if grav is not None:
         mu = grav.number("mu")
+        gradient = grav.boolean("gradient", False)
         grav.finish()
         with within("gravity"):
-            gravity = Gravity(mu)
+            gravity = Gravity(mu, gradient)
     hub_t = top.table("hub")
     if hub_t is None:
         raise ModelError("hub", "missing required table")

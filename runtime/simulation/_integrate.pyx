@@ -47,11 +47,15 @@ cdef extern from "integrator.h" nogil:
         double *u_cmd
         double L_cmd[3]
         double F_cmd[3]
+    ctypedef struct kc_layout:
+        long hub, body, s, r_s, r_sc, i_sc
     ctypedef struct kc_sim:
         const kc_api *api
         const kc_model *model
         kc_hinges hinges
         double mu
+        int gradient
+        kc_layout layout
         double L_B[3]
         double F_N[3]
         int controller
@@ -86,7 +90,7 @@ cdef extern from "integrator.h" nogil:
         double t_pause
     int KC_RK4, KC_DOPRI5
     int KC_AUX_R_CN, KC_AUX_V_CN, KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT
-    int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_L_EXT, KC_AUX_F_EXT, KC_AUX_N
+    int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_L_EXT, KC_AUX_F_EXT, KC_AUX_V_GG, KC_AUX_N
     int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP
     int kc_sim_nx(const kc_sim *s)
     size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles)
@@ -112,7 +116,7 @@ AUX = dict(r_CN_N=slice(KC_AUX_R_CN, KC_AUX_R_CN + 3), v_CN_N=slice(KC_AUX_V_CN,
            E_orb=KC_AUX_E_ORB, H_orb_N=slice(KC_AUX_H_ORB, KC_AUX_H_ORB + 3), E_rot=KC_AUX_E_ROT,
            H_rot_N=slice(KC_AUX_H_ROT, KC_AUX_H_ROT + 3), L_ctrl_B=slice(KC_AUX_L_CTRL, KC_AUX_L_CTRL + 3),
            sigma_BR=slice(KC_AUX_SIGMA_BR, KC_AUX_SIGMA_BR + 3), m_sc=KC_AUX_M_SC,
-           L_ext_B=slice(KC_AUX_L_EXT, KC_AUX_L_EXT + 3), F_ext_N=slice(KC_AUX_F_EXT, KC_AUX_F_EXT + 3))
+           L_ext_B=slice(KC_AUX_L_EXT, KC_AUX_L_EXT + 3), F_ext_N=slice(KC_AUX_F_EXT, KC_AUX_F_EXT + 3), V_gg=KC_AUX_V_GG)
 DONE, MORE, PAUSED = KC_DONE, KC_MORE, KC_PAUSED
 ERRORS = {
     KC_ERR_FACTOR: "a mass matrix could not be factored (singular configuration)",
@@ -154,7 +158,7 @@ cdef class Simulator:
                   seg_coef, act, double mu, L_B, F_N, int controller, double K, double P, sigma_RN,
                   double ctrl_period, int method, double dt, double duration, long n_steps,
                   double last_h, long out_stride, long ctrl_stride, double rtol, double atol,
-                  t_out, u_profile=None, hub_profile=None):
+                  t_out, u_profile=None, hub_profile=None, bint gradient=False, layout=None):
         cdef const kc_api *api = <const kc_api *> PyCapsule_GetPointer(capsule, "kanechain.kc_api")
         cdef uintptr_t ptr = <uintptr_t> kernel.model_ptr()
         self.s.api = api
@@ -218,6 +222,10 @@ cdef class Simulator:
         self._stribeck = np.zeros(max(n, 1), dtype=np.intc)
         self.s.stribeck = &self._stribeck[0]
         self.s.mu = mu
+        self.s.gradient = gradient
+        if gradient:
+            (self.s.layout.hub, self.s.layout.body, self.s.layout.s, self.s.layout.r_s,
+             self.s.layout.r_sc, self.s.layout.i_sc) = layout
         for i in range(3):
             self.s.L_B[i] = L_B[i]
             self.s.F_N[i] = F_N[i]

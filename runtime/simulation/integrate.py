@@ -23,6 +23,7 @@ from ..generated._kernels import Kernel, api_capsule
 from ..scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
 from ..scenario.orbit import Orbit
 from ..scenario.profiles import pack
+from ..templates.layout import BODY_SLOTS, HUB_SLOTS, block_size, offsets
 from . import fsw as fsw_loop
 from ._integrate import ACTUATOR_FIELDS, AUX, DONE, ERRORS, METHODS, MORE, PAUSED, Simulator
 from .outputs import outputs as output_arrays
@@ -80,6 +81,14 @@ def actuator_rows(bodies) -> np.ndarray | None:
     return np.array([[getattr(a, f) or 0.0 for f in ACTUATOR_FIELDS] for a in acts])
 
 
+def gravity_layout() -> tuple:
+    """What the loop's gravity gradient reads from the kernel's workspace
+    (integrator.h, kc_layout): block lengths and body-slot offsets."""
+    body = {o["name"]: o["offset"] for o in offsets(BODY_SLOTS)}
+    return (block_size(HUB_SLOTS), block_size(BODY_SLOTS), body["S"], body["R_S"], body["R_SC"],
+            body["I_SC"])
+
+
 def build(scenario: Scenario, solver: str = "recursive"):
     """The compiled loop's Simulator for this scenario (not yet started)."""
     sim = scenario.simulation
@@ -109,6 +118,7 @@ def build(scenario: Scenario, solver: str = "recursive"):
         out_stride=sim.output_stride, ctrl_stride=ctrl_stride,
         rtol=sim.rtol or 0.0, atol=sim.atol or 0.0,
         t_out=sim.output_times(),
+        gradient=bool(scenario.gravity and scenario.gravity.gradient), layout=gravity_layout(),
         u_profile=pack(motor) if motor is not None else None,
         hub_profile=pack(hub) if hub is not None else None)
 
@@ -189,6 +199,8 @@ def _interface_arrays(scenario: Scenario, sm, K: int, pauses) -> dict:
     inputs = scenario.inputs
     if inputs.hub_torque is not None or inputs.hub_force is not None or pauses.fsw is not None:
         extra["L_ext_B"], extra["F_ext_N"] = np.ascontiguousarray(L), np.ascontiguousarray(F)
+    if scenario.gravity is not None and scenario.gravity.gradient:
+        extra["V_gg"] = np.ascontiguousarray(aux[:, AUX["V_gg"]])
     if inputs.events or pauses.fsw is not None:
         extra["locked"] = np.ascontiguousarray(locked[:, :n]).astype(bool)
     if scenario.output is not None:

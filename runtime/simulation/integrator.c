@@ -229,16 +229,75 @@ static void hub_loads(const kc_sim *s, double t, const double *x, double L_B[3],
     }
 }
 
+/* ---- gravity gradient -------------------------------------------------------- */
+
+/* One rigid part of mass m and inertia I (about its CoM, B components) whose
+ * CoM is at R from the attracting body's center (B components), in
+ * MacCullagh's potential V = -mu m / R - mu / (2 R^3) (tr I - 3 R^T I R / R^2):
+ * the force -dV/dR less the uniform field m g_C the loop applies to every
+ * body, and the torque about the CoM 3 mu / R^5 (R x I R); returns V. */
+static double gravity_part(double mu, double m, const double I[9], const double R[3],
+                           const double g_C[3], double F[3], double tau[3]) {
+    double IR[3], r2 = dot3(R, R), r = sqrt(r2);
+    mat_vec(I, R, IR);
+    double a = I[0] + I[4] + I[8], b = dot3(R, IR), r5 = r2 * r2 * r;
+    double k_pm = -mu * m / (r2 * r);
+    double k_r = -0.5 * mu * (3.0 * a - 15.0 * b / r2) / r5, k_i = -3.0 * mu / r5;
+    for (int i = 0; i < 3; ++i) F[i] = (k_pm + k_r) * R[i] + k_i * IR[i] - m * g_C[i];
+    cross3(R, IR, tau);
+    for (int i = 0; i < 3; ++i) tau[i] *= 3.0 * mu / r5;
+    return -mu * m / r - 0.5 * mu * (a - 3.0 * b / r2) / (r2 * r);
+}
+
+/* Gravity on every body at its own CoM and through its own inertia, as the
+ * generalized forces of Kane's method: with body j's force F_j (at its CoM)
+ * and torque tau_j, the hub gets F_B += F_j and L_B += r_Sc_j x F_j + tau_j,
+ * and hinge i the component along s_i of the moment about S_i of the loads of
+ * bodies i..N (its partial velocities, Table 2).  r_BN_B: B from the
+ * attracting body, g_C_B the field at C (both B components); after kinematics.
+ * Returns the potential of all parts. */
+static double gravity_gradient(kc_sim *s, const double r_BN_B[3], const double g_C_B[3], double F_B[3],
+                               double L_B[3], double *u) {
+    const kc_model *m = s->model;
+    const kc_layout *w = &s->layout;
+    double R[3], F[3], tau[3], V;
+    for (int i = 0; i < 3; ++i) R[i] = r_BN_B[i] + m->hub_r_BcB_B[i];
+    V = gravity_part(s->mu, m->hub_mass, m->hub_I_Bc_B, R, g_C_B, F, tau);
+    for (int i = 0; i < 3; ++i) { F_B[i] += F[i]; L_B[i] += tau[i]; }
+    double rxF[3];
+    cross3(m->hub_r_BcB_B, F, rxF);
+    for (int i = 0; i < 3; ++i) L_B[i] += rxF[i];
+    for (int c = 0; c < m->n_chains; ++c) {
+        double Fsum[3] = {0.0, 0.0, 0.0}, Nsum[3] = {0.0, 0.0, 0.0};   /* bodies j >= i; moment about B */
+        for (int j = m->chain_offset[c + 1] - 1; j >= m->chain_offset[c]; --j) {
+            const double *b = s->ws + w->hub + (size_t)j * w->body;
+            const double *r_Sc = b + w->r_sc, *r_S = b + w->r_s, *s_hat = b + w->s;
+            for (int i = 0; i < 3; ++i) R[i] = r_BN_B[i] + r_Sc[i];
+            V += gravity_part(s->mu, m->mass[j], b + w->i_sc, R, g_C_B, F, tau);
+            cross3(r_Sc, F, rxF);
+            for (int i = 0; i < 3; ++i) { Fsum[i] += F[i]; Nsum[i] += rxF[i] + tau[i]; }
+            /* moment about S_j of bodies j..N: Nsum - r_S x Fsum */
+            double rS_F[3];
+            cross3(r_S, Fsum, rS_F);
+            if (!(m->locked && m->locked[j]))
+                u[j] += s_hat[0] * (Nsum[0] - rS_F[0]) + s_hat[1] * (Nsum[1] - rS_F[1]) + s_hat[2] * (Nsum[2] - rS_F[2]);
+        }
+        for (int i = 0; i < 3; ++i) { F_B[i] += Fsum[i]; L_B[i] += Nsum[i]; }
+    }
+    return V;
+}
+
 /* xdot at (t, x) for the hinge torques s->u and the given hub loads */
-static int accelerations(kc_sim *s, const double *x, const double L_B[3], const double F_N[3], double *xdot) {
+static int accelerations(kc_sim *s, const double *x, const double L_B_in[3], const double F_N[3], double *xdot) {
     const kc_model *m = s->model;
     const int n = m->n_total;
     const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
     const double *theta = x + X_THETA, *theta_dot = x + X_THETA + n;
     double *ws = s->ws;
-    double BN[9], F_B[3], g_N[3] = {0.0, 0.0, 0.0};
+    double BN[9], F_B[3], L_B[3], g_N[3] = {0.0, 0.0, 0.0};
     double rddot_B[3], rddot_N[3];
 
+    memcpy(L_B, L_B_in, sizeof L_B);
     s->api->kinematics(m, ws, omega, theta, theta_dot);
     mrp_to_dcm(sigma, BN);
     mat_vec(BN, F_N, F_B);
@@ -250,6 +309,12 @@ static int accelerations(kc_sim *s, const double *x, const double L_B[3], const 
         double r = sqrt(dot3(r_CN, r_CN));
         double f = -s->mu / (r * r * r);
         for (int i = 0; i < 3; ++i) g_N[i] = f * r_CN[i];
+        if (s->gradient) {
+            double r_B[3], g_B[3];
+            mat_vec(BN, x + X_R, r_B);
+            mat_vec(BN, g_N, g_B);
+            gravity_gradient(s, r_B, g_B, F_B, L_B, s->u);
+        }
     }
     if (s->api->dynamics(m, ws, F_B, L_B, s->u, rddot_B, xdot + X_OMEGA, xdot + X_THETA + n) != 0)
         return KC_ERR_FACTOR;
@@ -335,6 +400,12 @@ void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *
     memcpy(aux + KC_AUX_SIGMA_BR, sBR, sizeof sBR);
     aux[KC_AUX_M_SC] = m_sc;
     hub_loads(s, t, x, aux + KC_AUX_L_EXT, aux + KC_AUX_F_EXT);
+    aux[KC_AUX_V_GG] = 0.0;
+    if (s->mu > 0.0 && s->gradient) { /* forces and torques discarded: only the potential */
+        double r_B[3], g_B[3] = {0.0, 0.0, 0.0}, F[3] = {0.0, 0.0, 0.0}, L[3] = {0.0, 0.0, 0.0};
+        mat_vec(BN, x + X_R, r_B);
+        aux[KC_AUX_V_GG] = gravity_gradient(s, r_B, g_B, F, L, s->u) + s->mu * m_sc / sqrt(dot3(r_CN, r_CN));
+    }
     /* the command and the torque applied over the step that starts here */
     motor_commands(s, t, motor);
     limit_motor_torques(s, motor, theta_dot, motor + n);

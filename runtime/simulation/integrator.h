@@ -43,7 +43,8 @@
 #define KC_AUX_M_SC 20
 #define KC_AUX_L_EXT 21       /* total torque about B applied to the hub (B components) */
 #define KC_AUX_F_EXT 24       /* total force at B applied to the hub (N components) */
-#define KC_AUX_N 27
+#define KC_AUX_V_GG 27        /* gravity gradient: potential of all parts less -mu m_sc / |r_CN| */
+#define KC_AUX_N 28
 
 /* piecewise polynomials of time, one per channel: channel i owns segments
  * start[i] .. start[i+1]-1, each sum_k coef[k] (t - t0)^k; before the first
@@ -65,6 +66,13 @@ typedef struct kc_inputs {
     double F_cmd[3];                /* held force at B (N components) */
 } kc_inputs;
 
+/* where the kernel keeps what the gravity gradient reads (templates/layout.py):
+ * the hub block's length, a body block's length, and the offsets in a body
+ * block of its spin axis, hinge point, center of mass and inertia (B components) */
+typedef struct kc_layout {
+    long hub, body, s, r_s, r_sc, i_sc;
+} kc_layout;
+
 typedef struct kc_hinges {
     const double *k, *c, *u_motor;  /* n_total each */
     const double *rate_bias;        /* constant theta_dot_ref added to the profile's rate */
@@ -80,6 +88,8 @@ typedef struct kc_sim {
     const kc_model *model;          /* its locked flags may change between calls (lock events) */
     kc_hinges hinges;
     double mu;                      /* 0: no gravity */
+    int gradient;                   /* with gravity: each body at its own CoM, through its own inertia */
+    kc_layout layout;
     double L_B[3];                  /* constant torque about B, B components */
     double F_N[3];                  /* constant force at B, N components */
     int controller;                 /* 0: none, 1: MRP PD */
