@@ -27,9 +27,11 @@ with the hinges' own springs, dampers and references off (k = c = 0).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from .derivation.model import ModelError
+from .derivation.model import Chain, Model, ModelError
 from .generated._kernels import Kernel
 from .scenario.profiles import DEGREE
 from .simulation.fsw import Command
@@ -106,3 +108,25 @@ class JointTracking:
                 unit[self.dofs.start + j] = 0.0
             u = np.linalg.solve(G, desired - base)
         return Command(u=dict(zip(self.dof_names, u)))
+
+
+def tracking_setup(scenario, chain: str, K, P, hub: str = "free"):
+    """(scenario, controller): the chain's hinges with their springs and
+    dampers off (k = c = 0) and their reference profiles handed to a
+    ``JointTracking`` controller instead."""
+    names = [c.name for c in scenario.model.chains]
+    if chain not in names:
+        raise ModelError("chain", f"no such chain {chain!r} (chains: {', '.join(names)})")
+    k = names.index(chain)
+    target = scenario.model.chains[k]
+    lo = sum(c.n for c in scenario.model.chains[:k])
+    dofs = set(scenario.model.dof_names[lo:lo + target.n])
+
+    def free(body):
+        return dataclasses.replace(body, hinge=dataclasses.replace(body.hinge, k=0.0, c=0.0))
+
+    chains = [Chain(c.name, [free(b) for b in c.bodies]) if c is target else c for c in scenario.model.chains]
+    references = {d: p for d, p in scenario.profiles.items() if d in dofs}
+    profiles = {d: p for d, p in scenario.profiles.items() if d not in dofs}
+    free_scenario = dataclasses.replace(scenario, model=Model(scenario.model.hub, chains), profiles=profiles)
+    return free_scenario, JointTracking(free_scenario, chain, references, K, P, hub)

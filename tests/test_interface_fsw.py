@@ -8,8 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from kanechain.derivation.model import Chain, Model, ModelError
-from kanechain.joint_tracking import JointTracking
+from kanechain.derivation.model import ModelError
+from kanechain.joint_tracking import tracking_setup
 from kanechain.scenario.controller import MrpPD, torque
 from kanechain.scenario.inputs import Inputs, LockEvent
 from kanechain.scenario.loader import load
@@ -86,12 +86,7 @@ def test_fsw_errors_are_one_clear_line():
 def _free_arm(dt: float):
     """The paper's arm with k = c = 0 hinges; its reference profiles go to the controller."""
     sc = load(ROOT / "scenarios" / "robotic_arm.toml")
-    def free(b):
-        return dataclasses.replace(b, hinge=dataclasses.replace(b.hinge, k=0.0, c=0.0))
-    model = Model(sc.model.hub, [Chain(c.name, [free(b) for b in c.bodies]) for c in sc.model.chains])
-    refs = dict(sc.profiles)
-    return dataclasses.replace(sc, model=model, profiles={},
-                               simulation=dataclasses.replace(sc.simulation, dt=dt)), refs
+    return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, dt=dt))
 
 
 def test_joint_tracking_follows_the_paper_arm_profile():
@@ -99,10 +94,10 @@ def test_joint_tracking_follows_the_paper_arm_profile():
     paper's smoothed bang-bang profiles to better than 1e-3 deg all along
     (measured 2.6e-4 deg); Basilisk's hub-held form with the same gains
     leaves the hub's reaction to the PD (measured 1.0e-2 deg)."""
-    sc, refs = _free_arm(0.2)
     errors = {}
     for hub in ("free", "held"):
-        ctl = JointTracking(sc, "arm", refs, K=1.0, P=2.0, hub=hub)
+        sc, ctl = tracking_setup(_free_arm(0.2), "arm", K=1.0, P=2.0, hub=hub)
+        assert all(b.hinge.k == 0.0 and b.hinge.c == 0.0 for b in sc.bodies()) and not sc.profiles
         tr = run(sc, fsw=ctl, period=0.2)
         ref = np.array([ctl.reference(t)[0] for t in tr.t])
         errors[hub] = np.degrees(np.abs(tr.theta - ref).max())
@@ -114,8 +109,7 @@ def test_joint_tracking_follows_the_paper_arm_profile():
 def test_joint_tracking_reference_derivatives():
     """The controller's reference rate and acceleration are the derivatives of
     its angle (central differences)."""
-    sc, refs = _free_arm(0.2)
-    ctl = JointTracking(sc, "arm", refs, K=1.0, P=2.0)
+    _, ctl = tracking_setup(_free_arm(0.2), "arm", K=1.0, P=2.0)
     h = 1e-4
     for t in (3.0, 11.0, 25.0, 70.0):
         th_m, th_p = ctl.reference(t - h)[0], ctl.reference(t + h)[0]
@@ -123,3 +117,13 @@ def test_joint_tracking_reference_derivatives():
         np.testing.assert_allclose(rate, (th_p - th_m) / (2 * h), atol=1e-9)
         np.testing.assert_allclose(acc, (ctl.reference(t + h)[1] - ctl.reference(t - h)[1]) / (2 * h),
                                    atol=1e-9)
+
+
+def test_example_script_runs(tmp_path, capsys):
+    """scenarios/fsw_joint_tracking.py: the example runs and writes its figure."""
+    import runpy
+    mod = runpy.run_path(str(ROOT / "scenarios" / "fsw_joint_tracking.py"))
+    assert mod["main"](["--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fsw_joint_tracking.png").stat().st_size > 0
+    errors = [float(line.split()[-2]) for line in capsys.readouterr().out.splitlines() if "deg" in line]
+    assert len(errors) == 4 and max(errors) < 1e-3
