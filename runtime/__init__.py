@@ -26,14 +26,16 @@ from .simulation.trajectory import Trajectory
 from .simulation.trajectory import load as load_trajectory
 
 
-def simulate(scenario: Scenario, progress=None) -> Trajectory:
+def simulate(scenario: Scenario, progress=None, fsw=None, period: float | None = None) -> Trajectory:
     """Integrate ``scenario`` (``progress(t, steps, elapsed)`` is called now
-    and then when given) and return its Trajectory."""
+    and then when given) and return its Trajectory.  ``fsw(t, state)``, a
+    flight-software callback, is called every ``period`` s from t = 0; its
+    commands are held in between (docs/python-api.md, "Flight software")."""
     # imported here, not at the top: the compiled loop is needed to run, while
     # `import kanechain` also serves the stages that build it (make derive)
     from .simulation.integrate import run
 
-    return run(scenario, progress=progress)
+    return run(scenario, progress=progress, fsw=fsw, period=period)
 
 
 __all__ = [

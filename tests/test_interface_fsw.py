@@ -37,7 +37,8 @@ def test_held_hub_torque_equals_the_built_in_sampled_controller(integrator):
         calls.append(t)
         return Command(L_B=torque(state.sigma_BN, state.omega_BN_B, SIGMA_RN, K, P))
 
-    tr = run(sc, fsw=fsw, period=0.05)
+    import kanechain as kc
+    tr = kc.simulate(sc, fsw=fsw, period=0.05)         # the public entry point
     np.testing.assert_allclose(calls, np.arange(10) * 0.05, atol=1e-12)
     for key in ("sigma_BN", "omega_BN_B", "theta", "theta_dot", "r_BN_N"):
         np.testing.assert_allclose(getattr(tr, key), getattr(builtin, key), rtol=0,
