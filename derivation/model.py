@@ -141,16 +141,20 @@ class Hub:
 # Motor limits that are off unless > 0, and friction torques that must be >= 0
 ACTUATOR_POSITIVE = ("u_max", "Omega_max", "P_max", "beta_static", "Omega_limit_cycle")
 ACTUATOR_NONNEGATIVE = ("u_min", "f_coulomb", "f_static")
+# Actuator.law -> kc_actuator.law (actuators.h): Basilisk's
+# reactionWheelStateEffector, VSCMGStateEffector's wheel and gimbal
+ACTUATOR_LAWS = {"reaction_wheel": 0.0, "vscmg_wheel": 1.0, "vscmg_gimbal": 2.0}
 
 
 @dataclass(frozen=True, kw_only=True)
 class Actuator:
     """The motor limits and the friction (besides the damper ``c``) of a
-    hinge, with the semantics of Basilisk's reactionWheelStateEffector
-    (docs/components.md, "Motor limits and friction"); ``None`` is off.
-    The runtime applies the limits to the motor command once per step, from
-    the rate at the start of the step, and evaluates the friction at every
-    integrator stage."""
+    hinge, with the semantics of Basilisk's reactionWheelStateEffector, or
+    for a VSCMG's parts its VSCMGStateEffector (``law``; docs/components.md,
+    "Motor limits and friction"); ``None`` is off.  The runtime applies the
+    limits to the motor command once per step, from the rate at the start
+    of the step, and evaluates the friction at every integrator stage (a
+    VSCMG part's Coulomb friction once per step, with the limits)."""
 
     u_max: float | None = None        # N m, clamp of the command
     u_min: float | None = None        # N m, deadband
@@ -159,15 +163,24 @@ class Actuator:
     f_coulomb: float | None = None    # N m
     f_static: float | None = None     # N m, Stribeck breakaway torque (with beta_static)
     beta_static: float | None = None  # rad/s, Stribeck speed scale (with f_static)
-    # rad/s, below it friction is a linear ramp: Basilisk's omegaLimitCycle and
-    # its default; a larger one makes the ramp well-posed at a coarse step
-    Omega_limit_cycle: float = 1e-4
+    # rad/s, below it friction is a linear ramp: Basilisk's omegaLimitCycle
+    # (default 1e-4, as Basilisk's wheel) or a VSCMG's Omega_max
+    # wheelLinearFrictionRatio (default none, as Basilisk's VSCMG); a wider
+    # one makes the ramp well-posed at a coarse step
+    Omega_limit_cycle: float | None = None
+    # whose semantics (ACTUATOR_LAWS), set by the component, not a file key
+    law: str = "reaction_wheel"
 
     def checked(self, where: str, prefix: str = "") -> "Actuator":
         """These parameters as floats, or the ModelError naming
         ``where.<prefix><field>`` (a file's key)."""
-        kw = {}
+        if self.law not in ACTUATOR_LAWS:
+            raise ModelError(f"{where}.actuator", f"law must be one of {', '.join(ACTUATOR_LAWS)}, "
+                             f"got {self.law!r}")
+        kw = {"law": self.law}
         for f in fields(self):
+            if f.name == "law":
+                continue
             value = getattr(self, f.name)
             key = f"{where}.{prefix}{f.name}"
             if value is None:
@@ -190,6 +203,15 @@ class Actuator:
     @property
     def friction(self) -> bool:
         return bool(self.f_coulomb) or self.beta_static is not None
+
+    @property
+    def ramp(self) -> float:
+        """The friction ramp's half-width, rad/s (0: none): Omega_limit_cycle
+        or the default of the friction law that runs (a VSCMG part with the
+        Stribeck branch runs the reaction wheel's)."""
+        if self.Omega_limit_cycle is not None:
+            return self.Omega_limit_cycle
+        return 1e-4 if self.law == "reaction_wheel" or self.beta_static is not None else 0.0
 
 
 @dataclass(frozen=True, kw_only=True)

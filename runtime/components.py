@@ -24,7 +24,7 @@ their own parameters, and a body built from a part takes it as its hinge.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
@@ -235,6 +235,14 @@ def dual_hinged_panel(name: str, *, panels: Sequence[Panel], l1: float, r_H1B_B,
     return Chain(name, (first, second))
 
 
+def _with_law(part, law: str):
+    """part with its actuator following law (a VSCMG's parts follow Basilisk's
+    VSCMGStateEffector)."""
+    if not isinstance(part.actuator, Actuator):
+        return part  # None, or what the body's check reports
+    return replace(part, actuator=replace(part.actuator, law=law))
+
+
 def vscmg(name: str, *, gimbal: Gimbal, wheel: Wheel, r_GB_B, gimbal_axis_B, spin_axis_B,
           r_WG_G=ZERO3) -> Chain:
     """A variable-speed control-moment gyroscope: the gimbal turns about the
@@ -253,6 +261,7 @@ def vscmg(name: str, *, gimbal: Gimbal, wheel: Wheel, r_GB_B, gimbal_axis_B, spi
     if abs(float(g_s @ g_g)) > 1e-9:
         raise ModelError(f"{name}.spin_axis_B", "must be normal to the gimbal axis")
     dcm_GB = np.array([g_s, np.cross(g_g, g_s), g_g])
+    gimbal, wheel = _with_law(gimbal, "vscmg_gimbal"), _with_law(wheel, "vscmg_wheel")
     gw = f"{name}.gimbal"
     gimbal_body = Body(mass=_number(gimbal.mass, f"{gw}.mass", 0.0),
                        I_Sc_S=_inertia(gimbal.I_Sc_S, f"{gw}.I_Sc_S"),

@@ -7,6 +7,7 @@ bookkeeping of the applied torques, the scenario-file keys and the
 from __future__ import annotations
 
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -90,7 +91,9 @@ def test_wheel_matches_basilisk(regime):
         assert np.all(np.abs(W[cut]) >= 9.0)
 
 
-def vscmg_scenario(seed: int, gimbal_act, wheel_act, *, u_gimbal: float, u_wheel: float):
+def vscmg_scenario(seed: int, gimbal_act, wheel_act, *, u_gimbal: float, u_wheel: float,
+                   gamma_dot: float = 0.05, Omega: float = 5.0, duration: float = 10.0,
+                   dt: float = 0.01):
     """A general hub and a VSCMG on a random gimbal axis: massive gimbal
     (diagonal inertia in G, Basilisk's balanced model), wheel at the pivot."""
     rng = np.random.default_rng(seed)
@@ -99,45 +102,76 @@ def vscmg_scenario(seed: int, gimbal_act, wheel_act, *, u_gimbal: float, u_wheel
     g_g = random_unit(rng)
     g_s = random_unit(rng)
     g_s = (g_s - (g_s @ g_g) * g_g) / np.linalg.norm(g_s - (g_s @ g_g) * g_g)
-    gimbal = comp.Gimbal(mass=3.0, I_Sc_S=np.diag([0.1, 0.2, 0.3]), theta=0.2, theta_dot=0.05,
-                         u_motor=u_gimbal, actuator=gimbal_act)
-    wheel = comp.Wheel(mass=4.0, J_s=0.15, J_t=0.08, theta_dot=5.0, u_motor=u_wheel,
+    gimbal = comp.Gimbal(mass=3.0, I_Sc_S=np.diag([0.1, 0.2, 0.3]), theta=0.2,
+                         theta_dot=gamma_dot, u_motor=u_gimbal, actuator=gimbal_act)
+    wheel = comp.Wheel(mass=4.0, J_s=0.15, J_t=0.08, theta_dot=Omega, u_motor=u_wheel,
                        actuator=wheel_act)
     chain = comp.vscmg("cmg", gimbal=gimbal, wheel=wheel, r_GB_B=rng.uniform(-0.5, 0.5, 3),
                        gimbal_axis_B=g_g, spin_axis_B=g_s)
     state = HubState(sigma_BN=rng.uniform(-0.3, 0.3, 3), omega_BN_B=rng.uniform(-0.05, 0.05, 3),
                      translation=PointB(rng.uniform(-1.0, 1.0, 3), rng.uniform(-0.1, 0.1, 3)))
-    return Scenario(Model(hub, [chain]), Simulation(duration=10.0, dt=0.01), state, name="vscmg")
+    return Scenario(Model(hub, [chain]), Simulation(duration=duration, dt=dt), state, name="vscmg")
 
 
-@pytest.mark.parametrize("regime", ["saturation, speed cut and Coulomb friction", "deadband"])
-def test_vscmg_matches_basilisk_where_the_laws_agree(regime):
-    """Against Basilisk's VSCMGStateEffector where its law is the reaction
-    wheel's: both torques clamped, the wheel cut at Omega_max while its
-    command accelerates it, Coulomb friction on both away from zero rate;
-    both deadbands.  RK4 at dt = 0.01 over 10 s, within 1e-9."""
+# regime: (gimbal actuator, wheel actuator, keyword arguments of vscmg_scenario)
+VSCMG_REGIMES = {
+    "saturation, speed cut and Coulomb friction": (
+        Actuator(u_max=0.05, f_coulomb=0.002), Actuator(u_max=0.1, Omega_max=8.0, f_coulomb=0.003),
+        dict(u_gimbal=0.2, u_wheel=0.3)),
+    "deadband": (Actuator(u_min=0.05), Actuator(u_min=0.01), dict(u_gimbal=0.03, u_wheel=0.005)),
+    "speed cut of a decelerating command": (
+        None, Actuator(Omega_max=4.0, f_coulomb=0.01), dict(u_gimbal=0.0, u_wheel=-0.05, Omega=4.3)),
+    "Coulomb friction through zero rate": (
+        Actuator(f_coulomb=0.01), Actuator(f_coulomb=0.1),
+        dict(u_gimbal=0.0, u_wheel=0.0, gamma_dot=0.02)),
+    "Coulomb friction ramps": (
+        Actuator(f_coulomb=0.01, Omega_limit_cycle=0.01),
+        Actuator(f_coulomb=0.1, Omega_max=50.0, Omega_limit_cycle=0.5),
+        dict(u_gimbal=0.0, u_wheel=0.0, gamma_dot=0.02)),
+}
+
+
+@pytest.mark.parametrize("regime", VSCMG_REGIMES)
+def test_vscmg_matches_basilisk(regime):
+    """Against Basilisk's VSCMGStateEffector in each regime its law has: both
+    torque clamps, both deadbands, the wheel speed cut (of a decelerating
+    command too), Coulomb friction held over the step, through zero rate
+    without a ramp and with both ramps.  RK4 at dt = 0.01 over 10 s, every
+    state within 1e-9."""
     pytest.importorskip("Basilisk")
     from .support.basilisk_wheel import run_vscmg
 
-    if regime == "deadband":
-        s = vscmg_scenario(2, Actuator(u_min=0.05), Actuator(u_min=0.01),
-                           u_gimbal=0.03, u_wheel=0.005)
-    else:
-        s = vscmg_scenario(2, Actuator(u_max=0.05, f_coulomb=0.002),
-                           Actuator(u_max=0.1, Omega_max=8.0, f_coulomb=0.003),
-                           u_gimbal=0.2, u_wheel=0.3)
+    gimbal_act, wheel_act, kw = VSCMG_REGIMES[regime]
+    s = vscmg_scenario(2, gimbal_act, wheel_act, **kw)
     traj = run(s)
     ref = run_vscmg(s, 1000)
     ours = np.hstack([traj.r_BN_N, traj.v_BN_N, traj.sigma_BN, traj.omega_BN_B,
                       traj.theta[:, :1], traj.theta_dot])
     assert np.max(np.abs(ours - states(ref))) < 1e-9
-    ua = traj.u_applied
+    ua, rate = traj.u_applied, traj.theta_dot
+    # the run is in the regime it is named after; u_applied holds the
+    # Coulomb friction, as Basilisk's u_s_current and u_g_current
     if regime == "deadband":
         assert np.all(ua == 0.0)
+    elif regime.startswith("saturation"):
+        assert np.all(rate > 0.0)
+        assert np.all(ua[:, 0] == 0.05 - 0.002) and ua[0, 1] == 0.1 - 0.003
+        cut = ua[:, 1] == -0.003
+        assert np.any(cut) and np.all(rate[cut, 1] >= 8.0)
+    elif regime.startswith("speed cut"):
+        cut = rate[:, 1] >= 4.0
+        assert cut[0] and not cut[-1]  # the command only acts once friction took the wheel below
+        assert np.all(ua[cut, 1] == -0.01) and np.all(ua[~cut, 1] == -0.05 - 0.01)
+    elif regime.endswith("zero rate"):
+        # both rates reach zero and chatter about it: the held friction flips sign
+        for i in (0, 1):
+            assert np.any(rate[:, i] < 0.0) and np.any(ua[:, i] > 0.0) and np.any(ua[:, i] < 0.0)
     else:
-        assert np.all(traj.theta_dot > 0.0)  # no rate crosses zero: Coulomb laws coincide
-        assert np.all(ua[:, 0] == 0.05) and ua[0, 1] == 0.1 and np.any(ua[:, 1] == 0.0)
-        assert np.all(traj.theta_dot[ua[:, 1] == 0.0, 1] >= 8.0)
+        # settled inside the ramps, where the friction is proportional to the rate
+        assert abs(rate[-1, 0]) < 0.01 and abs(rate[-1, 1]) < 0.5
+        inside = np.abs(rate[:, 1]) < 0.5
+        assert np.any(inside)
+        assert np.allclose(ua[inside, 1], -0.1 * rate[inside, 1] / 0.5, rtol=0, atol=1e-15)
 
 
 def test_energy_balance_of_motor_and_friction_work():
@@ -159,6 +193,47 @@ def test_energy_balance_of_motor_and_friction_work():
     dE = traj.E_rot[-1] - traj.E_rot[0]
     assert np.any(traj.u_applied[:, 0] == 0.0) and np.any(traj.u_applied[:, 0] == 0.15)
     assert abs(dE - work) < 1e-10 * (abs(motor) + abs(coulomb) + abs(viscous))
+
+
+def test_energy_balance_of_the_vscmg_law():
+    """A VSCMG's held torques include its Coulomb friction (the gimbal's
+    through zero rate, the wheel's at its speed cut), so E_rot(t) - E_rot(0) is
+    sum over the DOFs of u_applied (theta_k+1 - theta_k); dt = 1e-4, to
+    1e-10 of the work done."""
+    s = vscmg_scenario(4, Actuator(u_max=0.05, f_coulomb=0.004),
+                       Actuator(u_max=0.2, Omega_max=5.2, f_coulomb=0.03),
+                       u_gimbal=-0.2, u_wheel=0.3, duration=2.0, dt=1e-4)
+    traj = run(s)
+    works = np.sum(traj.u_applied[:-1] * np.diff(traj.theta, axis=0), axis=0)
+    dE = traj.E_rot[-1] - traj.E_rot[0]
+    ua = traj.u_applied
+    assert np.any(ua[:, 1] == -0.03) and np.any(ua[:, 1] == 0.2 - 0.03)  # cut, and accelerating
+    assert np.any(traj.theta_dot[:, 0] < 0.0) and np.any(traj.theta_dot[:, 0] > 0.0)
+    assert abs(dE - works.sum()) < 1e-10 * np.sum(np.abs(works))
+
+
+def test_vscmg_stribeck_extension_is_the_wheel_friction_law():
+    """With f_static and beta_static (Basilisk's VSCMG has no Stribeck
+    friction) a VSCMG part's friction is the reaction-wheel law at every
+    stage, nothing folded into the held torque: the run equals the one with
+    the parts' law set to the reaction wheel's, bit for bit, and differs
+    from the held Coulomb friction of the VSCMG law."""
+    stribeck = dict(f_coulomb=0.005, f_static=0.01, beta_static=0.05)
+    s = vscmg_scenario(6, Actuator(**stribeck), Actuator(u_max=0.1, **stribeck),
+                       u_gimbal=0.02, u_wheel=0.05, gamma_dot=0.0, duration=2.0)
+    (chain,) = s.model.chains
+    as_wheel = [replace(b, hinge=replace(b.hinge, actuator=replace(b.hinge.actuator,
+                                                                    law="reaction_wheel")))
+                for b in chain.bodies]
+    assert [b.hinge.actuator.law for b in chain.bodies] == ["vscmg_gimbal", "vscmg_wheel"]
+    wheel_law = Scenario(Model(s.model.hub, [replace(chain, bodies=as_wheel)]), s.simulation,
+                         s.hub_state, name=s.name)
+    held = vscmg_scenario(6, Actuator(f_coulomb=0.005), Actuator(u_max=0.1, f_coulomb=0.005),
+                          u_gimbal=0.02, u_wheel=0.05, gamma_dot=0.0, duration=2.0)
+    a, b, c = run(s), run(wheel_law), run(held)
+    assert np.array_equal(states(a), states(b)) and np.array_equal(a.u_applied, b.u_applied)
+    assert np.all(a.u_applied[:, 1] == 0.05)
+    assert np.max(np.abs(a.theta_dot - c.theta_dot)) > 1e-4
 
 
 HEAD = """
@@ -233,8 +308,8 @@ def test_file_keys_are_the_actuator():
         u_max=0.2, u_min=0.001, Omega_max=600.0, P_max=50.0, f_coulomb=0.002, f_static=0.004,
         beta_static=0.1)
     assert hinges["rw.body[1]"].c == 1e-4
-    assert hinges["cmg.body[1]"].actuator == Actuator(u_max=0.05, Omega_max=0.5)
-    assert hinges["cmg.body[2]"].actuator == Actuator(u_max=0.1, f_coulomb=0.001)
+    assert hinges["cmg.body[1]"].actuator == Actuator(u_max=0.05, Omega_max=0.5, law="vscmg_gimbal")
+    assert hinges["cmg.body[2]"].actuator == Actuator(u_max=0.1, f_coulomb=0.001, law="vscmg_wheel")
     assert hinges["panel.body[1]"].actuator is None
     assert "friction (f_coulomb, f_static)" in s.nonconservative()
 
@@ -251,7 +326,7 @@ def test_u_applied_is_the_limited_command_per_dof(tmp_path):
     assert np.all(traj.u_applied[:, cols["panel.body[1]"]] == 0.0)
     assert np.all(traj.u_applied[:, cols["rw.body[1]"]] == 0.2)
     assert np.all(traj.u_command[:, cols["rw.body[1]"]] == 0.5)
-    assert np.all(traj.u_applied[:, cols["cmg.body[2]"]] == 0.1)
+    assert np.all(traj.u_applied[:, cols["cmg.body[2]"]] == 0.1 - 0.001)  # the held Coulomb friction
     gimbal = traj.u_applied[:, cols["cmg.body[1]"]]
     rate = traj.theta_dot[:, cols["cmg.body[1]"]]
     assert gimbal[0] == -0.05 and np.all((gimbal == -0.05) | ((gimbal == 0.0) & (rate <= -0.5)))

@@ -22,13 +22,14 @@ from .tables import HINGE, Keys, dof_name, read_hinge, subtable, subtables
 
 WHEEL = ("mass", "J_s", "J_t", "com_offset", "product_of_inertia")
 PANEL = ("mass", "I_Sc_S", "d")
-ACTUATOR = tuple(Actuator.__dataclass_fields__)  # read by _read_actuator, optionally prefixed
+# read by _read_actuator, optionally prefixed; the law is the component's
+ACTUATOR = tuple(name for name in Actuator.__dataclass_fields__ if name != "law")
 
 
 def _read_actuator(t, prefix: str = "") -> Actuator | None:
     """The motor-limit and friction keys ``<prefix>u_max`` etc. of table t
     (docs/components.md, "Motor limits and friction"; keys ACTUATOR); None when it has none."""
-    kw = {name: t.number(prefix + name, None) for name in Actuator.__dataclass_fields__}
+    kw = {name: t.number(prefix + name, None) for name in ACTUATOR}
     kw = {name: v for name, v in kw.items() if v is not None}
     return Actuator(**kw).checked(t.where, prefix) if kw else None
 

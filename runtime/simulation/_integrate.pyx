@@ -25,7 +25,7 @@ cdef extern from "integrator.h" nogil:
         int (*dynamics)(const kc_model *, double *, const double *, const double *, const double *,
                         double *, double *, double *) noexcept nogil
     ctypedef struct kc_actuator:
-        double u_max, u_min, P_max, Omega_max, f_coulomb, f_static, beta_static, Omega_lc
+        double u_max, u_min, P_max, Omega_max, f_coulomb, f_static, beta_static, Omega_lc, law
     ctypedef struct kc_hinges:
         const double *k
         const double *c
@@ -109,7 +109,7 @@ cdef extern from "integrator.h" nogil:
 AUX_N = KC_AUX_N
 # the fields of kc_actuator (actuators.h), in order: one row of ``act`` per DOF
 ACTUATOR_FIELDS = ("u_max", "u_min", "P_max", "Omega_max", "f_coulomb", "f_static", "beta_static",
-                   "Omega_limit_cycle")
+                   "Omega_limit_cycle", "law")
 METHODS = {"rk4": KC_RK4, "dopri5": KC_DOPRI5}
 # the columns of a recorded aux row (integrator.h's KC_AUX_* layout), by trajectory field
 AUX = dict(r_CN_N=slice(KC_AUX_R_CN, KC_AUX_R_CN + 3), v_CN_N=slice(KC_AUX_V_CN, KC_AUX_V_CN + 3),

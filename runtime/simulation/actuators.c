@@ -5,7 +5,25 @@
 
 static double sign(double x) { return (double)((x > 0.0) - (x < 0.0)); }
 
-/* ConfigureRWRequests: each step acts on the result of the one before */
+static int vscmg(const kc_actuator *a) { return a->law != KC_LAW_WHEEL; }
+
+/* a VSCMG part's Coulomb friction is folded into its held torque, unless the
+ * Stribeck branch (a kanechain extension) takes it over at every stage */
+static int held_coulomb(const kc_actuator *a) {
+    return vscmg(a) && a->f_coulomb != 0.0 && !(a->beta_static > 0.0);
+}
+
+/* ConfigureVSCMGRequests' Coulomb friction: -f_c sign(Omega) beyond the
+ * ramp half-width Omega_lc (Basilisk: Omega_max wheelLinearFrictionRatio,
+ * gammaDot_max wheelLinearFrictionRatio for the gimbal), -f_c Omega / Omega_lc
+ * inside it; without a ramp none at Omega = 0 */
+static double vscmg_coulomb(const kc_actuator *a, double Omega) {
+    if (fabs(Omega) > a->Omega_lc) return -a->f_coulomb * sign(Omega);
+    return a->Omega_lc > 0.0 ? -a->f_coulomb * Omega / a->Omega_lc : 0.0;
+}
+
+/* ConfigureRWRequests (ConfigureVSCMGRequests): each step acts on the result
+ * of the one before */
 double kc_limit_motor(const kc_actuator *a, double u, double Omega) {
     if (a->u_max > 0.0) { /* torque saturation */
         if (u > a->u_max) u = a->u_max;
@@ -14,16 +32,24 @@ double kc_limit_motor(const kc_actuator *a, double u, double Omega) {
     if (fabs(u) < a->u_min) u = 0.0; /* deadband */
     if (a->P_max > 0.0 && fabs(u * Omega) >= a->P_max) /* power: Omega != 0 here */
         u = copysign(a->P_max / Omega, u);
-    /* speed: a torque that decelerates the hinge still passes; no hysteresis */
-    if (a->Omega_max > 0.0 && fabs(Omega) >= a->Omega_max && Omega * u >= 0.0) u = 0.0;
+    /* speed: a reaction wheel's (and, as a kanechain extension, a gimbal's)
+     * torque that decelerates the hinge still passes; a VSCMG wheel's is cut
+     * too; no hysteresis */
+    if (a->Omega_max > 0.0 && fabs(Omega) >= a->Omega_max &&
+        (Omega * u >= 0.0 || a->law == KC_LAW_VSCMG_WHEEL))
+        u = 0.0;
+    if (held_coulomb(a)) u += vscmg_coulomb(a, Omega);
     return u;
 }
 
 int kc_has_limits(const kc_actuator *a) {
-    return a->u_max > 0.0 || a->u_min > 0.0 || a->P_max > 0.0 || a->Omega_max > 0.0;
+    return a->u_max > 0.0 || a->u_min > 0.0 || a->P_max > 0.0 || a->Omega_max > 0.0 ||
+           held_coulomb(a);
 }
 
-int kc_has_friction(const kc_actuator *a) { return a->f_coulomb != 0.0 || a->beta_static > 0.0; }
+int kc_has_friction(const kc_actuator *a) {
+    return (a->f_coulomb != 0.0 && !held_coulomb(a)) || a->beta_static > 0.0;
+}
 
 /* Stribeck branch without the viscous term:
  * sqrt(2e) (f_s - f_c) exp(-(w/beta)^2 / 2) w / (beta sqrt 2) + f_c tanh(10 w / beta),

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..derivation.model import Actuator
+from ..derivation.model import ACTUATOR_LAWS, Actuator
 from ..derivation.reference import mrp_to_dcm
 from ..generated._kernels import Kernel, api_capsule
 from ..scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
@@ -78,7 +78,9 @@ def actuator_rows(bodies) -> np.ndarray | None:
     if all(b.hinge.actuator is None for b in bodies):
         return None
     acts = [b.hinge.actuator or Actuator() for b in bodies]
-    return np.array([[getattr(a, f) or 0.0 for f in ACTUATOR_FIELDS] for a in acts])
+    values = {"Omega_limit_cycle": lambda a: a.ramp, "law": lambda a: ACTUATOR_LAWS[a.law]}
+    return np.array([[values[f](a) if f in values else getattr(a, f) or 0.0
+                      for f in ACTUATOR_FIELDS] for a in acts])
 
 
 def gravity_layout() -> tuple:

@@ -15,10 +15,12 @@ Mapping notes (Basilisk 2.12.1):
   frame [gs, gt, gg]; it has no wheel-angle state, so its history carries
   the gimbal angle and the rates only.
 - Limits and friction map one to one (``u_max``, ``u_min``, ``Omega_max``,
-  ``P_max``, ``fCoulomb``, ``fStatic``, ``betaStatic``, ``cViscous``; for
-  the VSCMG ``u_s_max``, ``u_s_min``, ``Omega_max``, ``u_s_f``, ``u_g_max``,
-  ``u_g_min``, ``u_g_f``); an unset kanechain limit is Basilisk's "off"
-  value (-1, or 0 for u_min).
+  ``P_max``, ``fCoulomb``, ``fStatic``, ``betaStatic``, ``cViscous``,
+  ``omegaLimitCycle``; for the VSCMG ``u_s_max``, ``u_s_min``,
+  ``Omega_max``, ``u_s_f``, ``u_g_max``, ``u_g_min``, ``u_g_f``, and the
+  ramps through ``wheelLinearFrictionRatio``, ``gimbalLinearFrictionRatio``
+  and ``gammaDot_max``, see run_vscmg); an unset kanechain limit is
+  Basilisk's "off" value (-1, or 0 for u_min).
 - The commands are one stand-alone message.  The effector is added to the
   task before the spacecraft, so at every task time it limits the command
   from the speeds at the start of the step the spacecraft then integrates,
@@ -150,12 +152,26 @@ def run_vscmg(scenario, steps: int) -> History:
     v.u_s_min = _given(wa, "u_min", 0.0)
     v.Omega_max = _given(wa, "Omega_max", -1.0)
     v.u_s_f = _given(wa, "f_coulomb", 0.0)
-    v.wheelLinearFrictionRatio = -1.0
     v.u_g_max = _given(ga, "u_max", -1.0)
     v.u_g_min = _given(ga, "u_min", 0.0)
     v.u_g_f = _given(ga, "f_coulomb", 0.0)
+    # the friction ramps: the wheel's half-width is Omega_max
+    # wheelLinearFrictionRatio; the gimbal's, switched on by
+    # gimbalLinearFrictionRatio > 0, is gammaDot_max wheelLinearFrictionRatio
+    # in Basilisk's source but gammaDot_max gimbalLinearFrictionRatio in the
+    # bsk 2.12.1 wheel (measured), so both ratios are set equal; a wheel
+    # without a speed limit gets one no run reaches
+    w_lc = 0.0 if wa is None else wa.ramp
+    g_lc = 0.0 if ga is None else ga.ramp
+    v.wheelLinearFrictionRatio = v.gimbalLinearFrictionRatio = -1.0
     v.gammaDot_max = -1.0
-    v.gimbalLinearFrictionRatio = -1.0
+    if w_lc > 0.0 or g_lc > 0.0:
+        if v.Omega_max <= 0.0:
+            v.Omega_max = 1e6
+        v.wheelLinearFrictionRatio = w_lc / v.Omega_max if w_lc > 0.0 else 1e-300
+    if g_lc > 0.0:
+        v.gimbalLinearFrictionRatio = v.wheelLinearFrictionRatio
+        v.gammaDot_max = g_lc / v.wheelLinearFrictionRatio
 
     eff = vscmgStateEffector.VSCMGStateEffector()
     tag = f"cmg{next(_names)}"
