@@ -48,8 +48,8 @@ def mrp_rate(sigma: np.ndarray, omega: np.ndarray) -> np.ndarray:
 
 
 @dataclass
-class ChainKinematics:
-    """Per-body kinematic quantities of one chain, B components (Eqs. 17-30)."""
+class ChainPositions:
+    """Where the bodies of one chain are at given hinge angles, B components (Eq. 17)."""
 
     s: np.ndarray          # (n,3) spin axes s_hat_i
     m: np.ndarray          # (n,) masses
@@ -57,6 +57,13 @@ class ChainKinematics:
     r_S: np.ndarray        # (n,3) hinge points r_{S_i/B}
     r_Sc: np.ndarray       # (n,3) centers of mass r_{Sc_i/B}
     dcm_BS: np.ndarray     # (n,3,3) [B S_i]
+
+
+@dataclass
+class ChainKinematics(ChainPositions):
+    """Per-body kinematic quantities of one chain, B components (Eqs. 17-30):
+    the positions and frames, then the rates and acceleration biases."""
+
     omega_SB: np.ndarray   # (n,3) omega_{S_i/B}
     omega_SN: np.ndarray   # (n,3) omega_{S_i/N}
     rprime_Sc: np.ndarray  # (n,3) r'_{Sc_i/B}, B-frame derivative
@@ -65,20 +72,16 @@ class ChainKinematics:
     theta_dot: np.ndarray  # (n,)
 
 
-def chain_kinematics(chain: Chain, theta, theta_dot, omega_BN_B) -> ChainKinematics:
-    """Positions (Eq. 17), velocities (Eqs. 22, 27) and the velocity-product
-    parts of the accelerations (Eqs. 26, 30) of every body of one chain."""
+def chain_positions(chain: Chain, theta) -> ChainPositions:
+    """Hinge points, centers of mass, frames and inertias of every body of one
+    chain (Eq. 17); no rates, so set-up code (the controller's inertia about B)
+    need not pay for the velocity terms of ``chain_kinematics``."""
     n = chain.n
     theta = np.asarray(theta, float)
-    theta_dot = np.asarray(theta_dot, float)
-    w = np.asarray(omega_BN_B, float)
     s = np.zeros((n, 3)); m = np.zeros(n); I = np.zeros((n, 3, 3))
     r_S = np.zeros((n, 3)); r_Sc = np.zeros((n, 3)); dcm_BS = np.zeros((n, 3, 3))
-    omega_SB = np.zeros((n, 3)); omega_SN = np.zeros((n, 3))
-
     dcm_BP = np.eye(3)
     r_P = np.zeros(3)
-    omega_PB = np.zeros(3)
     for i, body in enumerate(chain.bodies):
         # Eq. 17: hinge i is fixed in the parent frame
         r_S[i] = r_P + dcm_BP @ body.r_SP_P
@@ -88,10 +91,26 @@ def chain_kinematics(chain: Chain, theta, theta_dot, omega_BN_B) -> ChainKinemat
         r_Sc[i] = r_S[i] + dcm_BS[i] @ body.r_ScS_S
         I[i] = dcm_BS[i] @ body.I_Sc_S @ dcm_BS[i].T
         m[i] = body.mass
-        # Eq. 27
+        dcm_BP, r_P = dcm_BS[i], r_S[i]
+    return ChainPositions(s, m, I, r_S, r_Sc, dcm_BS)
+
+
+def chain_kinematics(chain: Chain, theta, theta_dot, omega_BN_B) -> ChainKinematics:
+    """Positions (Eq. 17), velocities (Eqs. 22, 27) and the velocity-product
+    parts of the accelerations (Eqs. 26, 30) of every body of one chain."""
+    n = chain.n
+    theta_dot = np.asarray(theta_dot, float)
+    w = np.asarray(omega_BN_B, float)
+    pos = chain_positions(chain, theta)
+    s, m, I, r_S, r_Sc, dcm_BS = pos.s, pos.m, pos.I, pos.r_S, pos.r_Sc, pos.dcm_BS
+
+    # Eq. 27
+    omega_SB = np.zeros((n, 3))
+    omega_PB = np.zeros(3)
+    for i in range(n):
         omega_SB[i] = omega_PB + s[i] * theta_dot[i]
-        omega_SN[i] = omega_SB[i] + w
-        dcm_BP, r_P, omega_PB = dcm_BS[i], r_S[i], omega_SB[i]
+        omega_PB = omega_SB[i]
+    omega_SN = omega_SB + w
 
     # Eq. 22: r'_{Sc_i/B} = sum_{j<=i} theta_dot_j s_j x r_{Sc_i/S_j}
     rprime_Sc = np.zeros((n, 3))

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..derivation.model import Model, ModelError, as_scalar, as_vector3
-from ..derivation.reference import chain_kinematics, tilde
+from ..derivation.reference import chain_positions, tilde
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,7 @@ def inertia_about_B(model: Model) -> np.ndarray:
     r = hub.r_BcB_B
     I = hub.I_Bc_B - hub.mass * tilde(r) @ tilde(r)
     for chain in model.chains:
-        kin = chain_kinematics(chain, np.zeros(chain.n), np.zeros(chain.n), np.zeros(3))
+        kin = chain_positions(chain, np.zeros(chain.n))
         for i in range(chain.n):
             I = I + kin.I[i] - kin.m[i] * tilde(kin.r_Sc[i]) @ tilde(kin.r_Sc[i])
     return I
