@@ -17,6 +17,7 @@ from .analysis import verify
 from .analysis.advice import step_warning
 from .analysis.plotting import all_figures, conservation_figure
 from .analysis.second_order import HUBS, notes, structural_system
+from .campaign import commands as campaign_commands
 from .derivation.model import ModelError
 from .scenario.loader import load
 from .simulation.integrate import IntegrationError, run
@@ -51,6 +52,7 @@ def _parser() -> argparse.ArgumentParser:
                         "cantilevered on a fixed hub")
     m.add_argument("-o", "--output", metavar="MODES.npz", help="write the modes here")
     m.add_argument("--plot", metavar="DIR", help="folder for drawings of the mode shapes")
+    campaign_commands.add_parser(sub)
     return p
 
 
@@ -177,7 +179,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"run": cmd_run, "verify": cmd_verify, "plot": cmd_plot,
-                "modes": cmd_modes}[args.command](args)
+                "modes": cmd_modes, "mc": campaign_commands.main}[args.command](args)
     except ModelError as err:
         print(f"kanechain: {err}", file=sys.stderr)
         return BAD_INPUT

@@ -1,0 +1,354 @@
+"""``kanechain mc run | resume | scenario | trajectory | summary``
+(docs/monte-carlo.md).
+
+Exit status as for the other commands: 0 done (a campaign whose runs failed
+is done too: each failure is on record with its reason), 2 bad input (one
+line naming the file, the entry and the key, or the argument; nothing
+written), 130 interrupted (the finished runs are kept: ``mc resume``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    mc = sub.add_parser("mc", help="Monte Carlo campaigns (docs/monte-carlo.md)")
+    s = mc.add_subparsers(dest="mc_command", required=True)
+    r = s.add_parser("run", help="run a campaign of dispersed scenarios into a store OUT")
+    r.add_argument("scenario", help="nominal scenario file (.toml)")
+    r.add_argument("--dispersions", required=True, metavar="DISP", help="dispersion file (.toml)")
+    r.add_argument("-n", "--runs", type=int, required=True, metavar="N", help="number of runs")
+    r.add_argument("--seed", type=int, required=True, metavar="S", help="seed (integer >= 0)")
+    r.add_argument("-o", "--output", required=True, metavar="OUT", help="campaign folder to create")
+    r.add_argument("--keep", metavar="CHANNELS", help="comma-separated trajectory keys to store "
+                                                     "(default: all)")
+    r.add_argument("--output-dt", type=float, metavar="DT", help="stored sample interval "
+                                                               "(default: the scenario's output_dt)")
+    _executor_arguments(r)
+    e = s.add_parser("resume", help="finish an interrupted campaign")
+    e.add_argument("out", metavar="OUT", help="campaign folder")
+    _executor_arguments(e)
+    c = s.add_parser("scenario", help="the exact scenario file of one run")
+    c.add_argument("out", metavar="OUT")
+    c.add_argument("run", type=int, metavar="RUN", help="run number (from 0)")
+    c.add_argument("-o", "--output", required=True, metavar="RUN.toml")
+    t = s.add_parser("trajectory", help="one run's trajectory file, as kanechain run writes it")
+    t.add_argument("out", metavar="OUT")
+    t.add_argument("run", type=int, metavar="RUN", help="run number (from 0)")
+    t.add_argument("-o", "--output", required=True, metavar="RUN.npz")
+    m = s.add_parser("summary", help="statistics, worst runs and figures of a campaign")
+    m.add_argument("out", metavar="OUT")
+    m.add_argument("--plot", metavar="DIR", help="write the figures (PNG) into this folder")
+    m.add_argument("--worst", type=int, default=5, metavar="K", help="list this many worst runs")
+    m.add_argument("--worst-by", default="final.attitude_error", metavar="COLUMN",
+                   help="final-state column ranking the worst runs (largest |value|)")
+
+
+def _executor_arguments(p) -> None:
+    p.add_argument("--workers", type=int, metavar="K", help="local worker processes "
+                                                           "(default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster "
+                                                         "(tcp://host:port or a scheduler file)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no report")
+
+
+def main(args: argparse.Namespace) -> int:
+    handlers = {"run": cmd_run, "resume": cmd_resume, "scenario": cmd_scenario,
+                "trajectory": cmd_trajectory, "summary": cmd_summary}
+    try:
+        return handlers[args.mc_command](args)
+    except KeyboardInterrupt:
+        out = getattr(args, "output", None) if args.mc_command == "run" else getattr(args, "out", None)
+        print(f"kanechain mc: interrupted; the finished runs are kept (kanechain mc resume {out})",
+              file=sys.stderr)
+        return 130
+
+
+# -- mc run / resume ---------------------------------------------------------
+
+def cmd_run(args) -> int:
+    import tomllib
+
+    import tomli_w
+
+    from ..derivation.model import ModelError
+    from ..scenario.loader import from_dict
+    from .plan import Campaign, channel_widths, prepare
+    from .store import create
+
+    for flag, value, low in (("-n", args.runs, 1), ("--seed", args.seed, 0)):
+        if value < low:
+            raise ModelError(flag, f"must be >= {low}, got {value}")
+    workers = _workers(args)
+    out = Path(args.output)
+    if out.exists() and not (out.is_dir() and not any(out.iterdir())):
+        raise ModelError("-o", f"{out} exists (to finish a campaign there: kanechain mc resume {out})")
+    if not out.parent.is_dir():
+        raise ModelError("-o", f"folder {str(out.parent)!r} does not exist")
+    doc = _read_toml(Path(args.scenario))
+    try:
+        scenario = from_dict(doc)
+    except ModelError as err:
+        raise err.with_source(Path(args.scenario).name) from None
+    if args.output_dt is not None:
+        doc["simulation"]["output_dt"] = args.output_dt
+        try:
+            scenario = from_dict(doc)
+        except ModelError as err:
+            raise ModelError("--output-dt", err.message) from None
+    text = tomli_w.dumps(doc)
+    assert tomllib.loads(text) == doc, "the scenario document does not round-trip through TOML"
+    disp_path = Path(args.dispersions)
+    try:
+        disp_text = disp_path.read_text()
+    except OSError as err:
+        raise ModelError("(file)", f"cannot read: {err.strerror}", str(disp_path)) from None
+    except UnicodeDecodeError:
+        raise ModelError("(file)", "not a text file", str(disp_path)) from None
+    widths = channel_widths(scenario)
+    keep = tuple(widths) if args.keep is None else tuple(k.strip() for k in args.keep.split(",") if k.strip())
+    campaign = Campaign(text, disp_text, disp_path.name, args.seed, args.runs, keep)
+    prepared = prepare(campaign)
+    client = _client(args)
+    store = create(out, campaign, prepared)
+    return _execute(store, prepared, workers, client, args.quiet)
+
+
+def cmd_resume(args) -> int:
+    from .plan import prepare
+    from .store import Store
+
+    workers = _workers(args)
+    store = Store(args.out)
+    prepared = prepare(store.campaign())
+    client = _client(args)
+    return _execute(store, prepared, workers, client, args.quiet)
+
+
+def _workers(args) -> int | None:
+    from ..derivation.model import ModelError
+    from .executor import default_workers
+
+    if args.workers is not None and args.scheduler is not None:
+        raise ModelError("--workers", "give --workers (local) or --scheduler (Dask), not both")
+    if args.scheduler is not None:
+        return None
+    workers = default_workers() if args.workers is None else args.workers
+    if workers < 1:
+        raise ModelError("--workers", f"must be >= 1, got {workers}")
+    return workers
+
+
+def _client(args):
+    from .executor import connect
+
+    return None if args.scheduler is None else connect(args.scheduler)
+
+
+def _read_toml(path: Path) -> dict:
+    import tomllib
+
+    from ..derivation.model import ModelError
+
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as err:
+        raise ModelError("(syntax)", f"not valid TOML: {err}", path.name) from None
+    except OSError as err:
+        raise ModelError("(file)", f"cannot read: {err.strerror}", str(path)) from None
+
+
+MAX_REPORTED = 10  # failed runs named on the terminal; all are in summary.csv
+
+
+def _execute(store, prepared, workers, client, quiet: bool) -> int:
+    from tqdm import tqdm
+
+    from .executor import run_dask, run_local
+
+    store.clean()
+    done = store.done()
+    todo = [i for i in range(store.runs) if not done[i]]
+    bar = tqdm(total=store.runs, initial=store.runs - len(todo), unit="run", file=sys.stderr,
+               disable=quiet or not sys.stderr.isatty(), smoothing=0.05, dynamic_ncols=True)
+    failed = []
+
+    def notify(message: str) -> None:
+        bar.write(f"kanechain mc: {message}", file=sys.stderr)
+
+    def on_result(result):
+        store.write(result)
+        bar.update(1)
+        if result.status != "ok":
+            failed.append(result.run)
+            if len(failed) <= MAX_REPORTED:
+                notify(f"run {result.run}: {result.status}")
+
+    start = time.perf_counter()
+    try:
+        if client is None:
+            run_local(prepared, todo, workers, on_result, notify)
+        else:
+            try:
+                run_dask(prepared, todo, client, on_result)
+            finally:
+                client.close()
+    finally:
+        bar.close()
+    wall = time.perf_counter() - start
+    summary = store.write_summary()
+    if not quiet:
+        where = (f"{workers} local worker{'s' if workers != 1 else ''}" if client is None
+                 else "the Dask cluster")
+        rate = f", {len(todo) / wall:.3g} runs/s" if todo and wall > 0 else ""
+        more = f" (first {MAX_REPORTED} named above)" if len(failed) > MAX_REPORTED else ""
+        print(f"kanechain mc: {len(todo)} runs on {where} in {wall:.3g} s{rate}; "
+              f"{len(failed)} of them failed{more}")
+        print(f"wrote {store.folder} ({store.runs} runs) and {summary}")
+    return 0
+
+
+# -- mc scenario / trajectory ------------------------------------------------
+
+def _run_record(out: str, run: int):
+    """(store, prepared, meta, values) of a finished run, or a ModelError."""
+    from ..derivation.model import ModelError
+    from .draws import unflatten
+    from .plan import prepare
+    from .store import Store
+
+    store = Store(out)
+    if not 0 <= run < store.runs:
+        raise ModelError("RUN", f"no run {run}: the campaign has runs 0 to {store.runs - 1}")
+    meta = store.run_meta(run)
+    if not meta:
+        raise ModelError("RUN", f"run {run} has not run yet (kanechain mc resume {out})")
+    prepared = prepare(store.campaign())
+    row = store.run_values(run)
+    if not prepared.value_columns or not all(x == x for x in row):
+        values = None
+    else:
+        values = unflatten(prepared.dispersions, row)
+    return store, prepared, meta, values
+
+
+def _scenario_text(out: str, run: int) -> tuple[str, dict]:
+    import tomli_w
+
+    from ..derivation.model import ModelError
+    from .draws import scenario_document
+
+    store, prepared, meta, values = _run_record(out, run)
+    if values is None and prepared.value_columns:
+        raise ModelError("RUN", f"run {run} has no drawn values ({meta['status']})")
+    doc = scenario_document(prepared.nominal, prepared.dispersions, values or [])
+    head = (f"# Run {run} of the Monte Carlo campaign {store.folder.name} "
+            f"(seed {prepared.campaign.seed}), status: {meta['status']}.\n"
+            "# Every dispersed value is written in: `kanechain run` of this file "
+            "reproduces the run bit for bit.\n")
+    return head + tomli_w.dumps(doc), meta
+
+
+def cmd_scenario(args) -> int:
+    from ..atomic import atomic_path
+
+    text, _ = _scenario_text(args.out, args.run)
+    path = _output(args.output)
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(text)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_trajectory(args) -> int:
+    import numpy as np
+
+    from ..derivation.model import ModelError
+    from ..simulation.trajectory import SPEC_KEYS, Trajectory
+    from .draws import scenario_document
+    from .plan import channel_widths
+
+    store, prepared, meta, values = _run_record(args.out, args.run)
+    if meta["status"] != "ok":
+        raise ModelError("RUN", f"run {args.run} has no trajectory: {meta['status']}")
+    path = _output(args.output)
+    layout = store.channels
+    if {name for name, _ in layout} != set(channel_widths(prepared.scenario)):
+        # not every channel was kept: the record reproduces the run exactly
+        from ..simulation.integrate import run as integrate
+        from ..scenario.loader import from_dict
+
+        print(f"kanechain mc: run {args.run} was stored with --keep "
+              f"{','.join(n for n, _ in layout)}; integrating it again from its record",
+              file=sys.stderr)
+        traj = integrate(from_dict(scenario_document(prepared.nominal, prepared.dispersions,
+                                                     values or [])))
+        traj.wall_time = 0.0
+    else:
+        rows, at, arrays = store.run_rows(args.run), 0, {}
+        for name, width in layout:
+            block = rows[:, at:at + width]
+            arrays[name] = block[:, 0].copy() if SPEC_KEYS.get(name, 0) is None else block.copy()
+            at += width
+        traj = Trajectory(dof_names=np.array(store.traj.attrs["dof_names"], dtype=str),
+                          name=store.traj.attrs["name"], m_sc=meta["m_sc"], mu=meta["mu"],
+                          nonconservative=tuple(meta["nonconservative"]), steps=meta["steps"],
+                          rejected=meta["rejected"], **arrays)
+    traj.save(path)
+    print(f"wrote {path}")
+    return 0
+
+
+def _output(name: str) -> Path:
+    from ..derivation.model import ModelError
+
+    path = Path(name)
+    if not path.parent.is_dir():
+        raise ModelError("-o", f"folder {str(path.parent)!r} does not exist")
+    return path
+
+
+# -- mc summary --------------------------------------------------------------
+
+def cmd_summary(args) -> int:
+    import numpy as np
+
+    from ..derivation.model import ModelError
+    from . import statistics
+    from .store import Store
+
+    store = Store(args.out)
+    t = statistics.table(store)
+    ok = t.ok
+    failures = [(int(r), s) for r, s in zip(t.runs, t.status) if s != "ok"]
+    print(f"campaign {store.folder}: {len(t.runs)} runs, {int(ok.sum())} ok, "
+          f"{len(failures)} not ok")
+    for run, status in failures[:MAX_REPORTED]:
+        print(f"  run {run}: {status}")
+    if len(failures) > MAX_REPORTED:
+        print(f"  ... {len(failures) - MAX_REPORTED} more in {store.folder / 'summary.csv'}")
+    print("\nfinal-state figures over the finished runs:")
+    print(statistics.describe(t.final_columns, t.finals[ok]))
+    if t.value_columns:
+        print("\ndispersed values over all runs:")
+        print(statistics.describe(t.value_columns, t.values))
+    if args.worst > 0 and ok.any():
+        if args.worst_by not in t.final_columns:
+            raise ModelError("--worst-by", f"no column {args.worst_by!r} (columns: "
+                                           f"{', '.join(t.final_columns)})")
+        print(f"\nworst {min(args.worst, int(ok.sum()))} runs by |{args.worst_by}|:")
+        for run, score in statistics.worst(t, args.worst_by, args.worst):
+            i = int(np.flatnonzero(t.runs == run)[0])
+            drawn = ", ".join(f"{c} = {t.values[i, j]:.6g}" for j, c in enumerate(t.value_columns))
+            print(f"  run {run}: {args.worst_by} = {score:.6g}; {drawn}")
+    if args.plot:
+        from .figures import all_figures
+
+        for path in all_figures(store, t, args.plot):
+            print(f"wrote {path}")
+    return 0

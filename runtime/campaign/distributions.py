@@ -1,0 +1,146 @@
+"""The random draws of a dispersion: plain functions of a NumPy Generator and
+the parameters, each returning a new value for one scenario key.
+
+Rotations follow the spec's DCM convention: ``prv_dcm(e, phi)`` is
+``[S S0]`` for a rotation by phi about e, ``mrp_to_dcm(sigma_BN)`` is
+``[BN]``.  A dispersed attitude is ``[B' N] = R [B N]`` with R a rotation
+whose angle never exceeds ``max_angle``; dispersed principal axes turn the
+same way.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from scipy.special import ndtr, ndtri
+
+from ..derivation.reference import mrp_to_dcm, prv_dcm
+
+
+def uniform(rng: np.random.Generator, low, high, shape) -> np.ndarray:
+    return rng.uniform(low, high, size=shape)
+
+
+def normal(rng: np.random.Generator, mean, std, shape) -> np.ndarray:
+    return mean + std * rng.standard_normal(shape)
+
+
+def truncated_normal(rng: np.random.Generator, mean, std, low, high, shape) -> np.ndarray:
+    """Normal(mean, std) conditioned on low <= x <= high, per component, by
+    inverting the CDF: z = Phi^-1(Phi(a) + u (Phi(b) - Phi(a))).  Bounds
+    wholly in the upper tail are mirrored into the lower one, where Phi
+    keeps its digits.  A component with std = 0 is its mean."""
+    mean, std, low, high = (np.broadcast_to(np.asarray(x, float), shape) for x in (mean, std, low, high))
+    safe = np.where(std > 0.0, std, 1.0)
+    a, b = (low - mean) / safe, (high - mean) / safe
+    flip = a > 0.0
+    lo, hi = np.where(flip, -b, a), np.where(flip, -a, b)
+    u = rng.uniform(size=shape)
+    z = np.clip(ndtri(ndtr(lo) + u * (ndtr(hi) - ndtr(lo))), lo, hi)
+    z = np.where(flip, -z, z)
+    return np.where(std > 0.0, mean + safe * z, mean)
+
+
+def lognormal(rng: np.random.Generator, median, sigma, shape) -> np.ndarray:
+    """median * exp(sigma z): strictly positive for a positive median."""
+    return median * np.exp(sigma * rng.standard_normal(shape))
+
+
+def unit_vector(rng: np.random.Generator) -> np.ndarray:
+    """Uniform on the unit sphere."""
+    while True:
+        v = rng.standard_normal(3)
+        n = float(np.linalg.norm(v))
+        if n > 1e-12:
+            return v / n
+
+
+def cone(rng: np.random.Generator, v: np.ndarray, max_angle: float) -> np.ndarray:
+    """The direction of v turned uniformly (in solid angle) within the cone of
+    half-angle max_angle about it; the length of v is kept."""
+    norm = float(np.linalg.norm(v))
+    u = v / norm
+    # a unit normal to u: the axis least aligned with u, orthogonalized
+    e1 = np.eye(3)[int(np.argmin(np.abs(u)))]
+    e1 = e1 - (e1 @ u) * u
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    cos_t = 1.0 - rng.uniform() * (1.0 - math.cos(max_angle))
+    sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
+    phi = 2.0 * math.pi * rng.uniform()
+    return norm * (cos_t * u + sin_t * (math.cos(phi) * e1 + math.sin(phi) * e2))
+
+
+def scaled_norm(rng: np.random.Generator, v: np.ndarray, mean: float, std: float) -> np.ndarray:
+    """v with its length drawn from Normal(mean, std); the direction is kept."""
+    return v / float(np.linalg.norm(v)) * (mean + std * rng.standard_normal())
+
+
+def rotation_angle(rng: np.random.Generator, max_angle: float) -> float:
+    """The angle of a rotation uniformly distributed (Haar measure) over the
+    rotations of angle <= max_angle: density (1 - cos phi), so the CDF is
+    (phi - sin phi) / (m - sin m), inverted by bisection (monotone)."""
+    target = rng.uniform() * (max_angle - math.sin(max_angle))
+    lo, hi = 0.0, max_angle
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if mid - math.sin(mid) < target:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def small_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
+    """A DCM drawn uniformly from the rotations of angle <= max_angle."""
+    return prv_dcm(unit_vector(rng), rotation_angle(rng, max_angle))
+
+
+def dcm_to_mrp(C: np.ndarray) -> np.ndarray:
+    """sigma with mrp_to_dcm(sigma) = C, the short set (|sigma| <= 1).  SciPy's
+    rotation matrices are active, the spec's DCMs passive: C = R^T."""
+    return Rotation.from_matrix(np.asarray(C).T).as_mrp()
+
+
+def attitude_mrp(rng: np.random.Generator, sigma: np.ndarray, max_angle: float) -> np.ndarray:
+    return dcm_to_mrp(small_rotation(rng, max_angle) @ mrp_to_dcm(sigma))
+
+
+def attitude_dcm(rng: np.random.Generator, C: np.ndarray, max_angle: float) -> np.ndarray:
+    return small_rotation(rng, max_angle) @ C
+
+
+def principal_angle(C: np.ndarray) -> float:
+    """The angle of the rotation C (0..pi)."""
+    return float(Rotation.from_matrix(np.asarray(C).T).magnitude())
+
+
+def physical_moments(m: np.ndarray) -> bool:
+    """Positive principal moments obeying the triangle inequality (each at most
+    the sum of the other two) with a margin that survives round-off."""
+    m = np.sort(m)
+    return bool(m[0] > 0.0 and m[2] <= (m[0] + m[1]) * (1.0 - 1e-12))
+
+
+INERTIA_TRIES = 10_000
+
+
+def inertia(rng: np.random.Generator, I: np.ndarray, moment_std, max_angle: float) -> np.ndarray:
+    """Principal moments scaled by (1 + moment_std z), redrawn until they are
+    positive and obey the triangle inequality (so every draw is a rigid
+    body's inertia), and the principal axes turned within max_angle.  The
+    result is symmetric to the last bit.  Raises ValueError when no physical
+    draw came in INERTIA_TRIES (a spread far too wide for the nominal)."""
+    moments, axes = np.linalg.eigh(np.asarray(I, float))
+    for _ in range(INERTIA_TRIES):
+        drawn = moments * (1.0 + np.asarray(moment_std, float) * rng.standard_normal(3))
+        if physical_moments(drawn):
+            break
+    else:
+        raise ValueError(f"no physical principal moments in {INERTIA_TRIES} draws")
+    R = small_rotation(rng, max_angle) if max_angle > 0.0 else np.eye(3)
+    V = R @ axes
+    J = V @ np.diag(drawn) @ V.T
+    return 0.5 * (J + J.T)

@@ -1,0 +1,94 @@
+"""One run of a campaign, in whatever process executes it.
+
+A process prepares its campaign once (``install``: parse the scenario and the
+dispersion file, lay out the columns); every run then costs its draws, one
+``from_dict`` of the dispersed document and the compiled loop's set-up (the
+kernel and loop are compiled once, at install time of the package), plus the
+integration itself.  A run never raises: a draw that breaks a model check or
+an integration that fails comes back as a result whose status says why.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..derivation.model import ModelError
+from ..simulation.integrate import IntegrationError
+from ..simulation.integrate import run as integrate
+from ..scenario.loader import from_dict
+from ..simulation.trajectory import Trajectory
+from . import figures_of_merit
+from .draws import draw, flatten, scenario_document
+from .plan import Campaign, Prepared, prepare
+
+
+@dataclass(frozen=True)
+class RunResult:
+    run: int
+    meta: str                 # JSON: status and the run's scalars (see store)
+    values: np.ndarray        # the dispersed values (NaN when they could not be drawn)
+    finals: np.ndarray        # final-state figures (NaN unless the run finished)
+    rows: np.ndarray | None   # (K, width) kept channels, None unless the run finished
+
+    @property
+    def status(self) -> str:
+        return json.loads(self.meta)["status"]
+
+
+_prepared: Prepared | None = None
+
+
+def install(campaign: Campaign) -> None:
+    """Prepare this process for ``campaign`` (the pool's initializer)."""
+    global _prepared
+    _prepared = prepare(campaign)
+
+
+def run_on(campaign: Campaign, run: int) -> RunResult:
+    """One run, preparing the process first if it holds another campaign
+    (Dask workers get the campaign with every task)."""
+    if _prepared is None or _prepared.campaign.digest != campaign.digest:
+        install(campaign)
+    return run_one(run)
+
+
+def run_one(run: int) -> RunResult:
+    p = _prepared
+    nan_values = np.full(len(p.value_columns), np.nan)
+    try:
+        values = draw(p.dispersions, p.campaign.seed, run)
+    except ValueError as err:
+        return failed(p, run, f"bad draw: {err}", nan_values)
+    row = flatten(values)
+    try:
+        scenario = from_dict(scenario_document(p.nominal, p.dispersions, values))
+    except ModelError as err:
+        return failed(p, run, f"bad draw: {err}", row)
+    try:
+        traj = integrate(scenario)
+    except IntegrationError as err:
+        return failed(p, run, f"integration failed {err}", row)
+    controller = scenario.controller is not None
+    meta = dict(status="ok", m_sc=traj.m_sc, mu=traj.mu, nonconservative=list(traj.nonconservative),
+                steps=traj.steps, rejected=traj.rejected)
+    return RunResult(run, _json(meta), row, figures_of_merit.values(traj, controller, p.conserved),
+                     channels(traj, p.channels))
+
+
+def failed(p: Prepared, run: int, reason: str, values: np.ndarray) -> RunResult:
+    return RunResult(run, _json(dict(status=reason)), values,
+                     np.full(len(p.final_columns), np.nan), None)
+
+
+def channels(traj: Trajectory, layout) -> np.ndarray:
+    """The kept channels side by side, one row per output time."""
+    cols = [np.asarray(getattr(traj, name), float).reshape(len(traj.t), width) for name, width in layout]
+    return np.concatenate(cols, axis=1) if cols else np.zeros((len(traj.t), 0))
+
+
+def _json(meta: dict) -> str:
+    # sorted keys and repr floats: the same run gives the same bytes everywhere
+    return json.dumps(meta, sort_keys=True)

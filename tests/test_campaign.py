@@ -1,0 +1,374 @@
+"""Monte Carlo campaigns end to end (issue 11): the same OUT from 1 and 2
+local workers and a Dask LocalCluster, kill-and-resume, the recorded run
+reproduced bit for bit by ``kanechain run``, failures on record, bad
+dispersion files refused with nothing written."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kanechain.campaign.store import Store
+from kanechain.cli import main
+from kanechain.derivation.reference import mrp_to_dcm
+from kanechain.simulation.trajectory import load as load_trajectory
+
+DATA = Path(__file__).resolve().parent / "data"
+SCENARIO = DATA / "mc_tiny.toml"
+DISPERSIONS = DATA / "mc_tiny_disp.toml"
+RUNS = 6
+
+
+def files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def assert_same_folder(a: Path, b: Path) -> None:
+    fa, fb = files(a), files(b)
+    assert sorted(fa) == sorted(fb)
+    different = [k for k in fa if fa[k] != fb[k]]
+    assert not different, different
+
+
+def mc_run(out: Path, *extra, runs=RUNS, disp=DISPERSIONS, scenario=SCENARIO) -> int:
+    return main(["mc", "run", str(scenario), "--dispersions", str(disp), "-n", str(runs),
+                 "--seed", "7", "-o", str(out), "-q", *extra])
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("mc") / "ref"
+    assert mc_run(out, "--workers", "1") == 0
+    return out
+
+
+def test_campaign_layout_and_summary(reference):
+    store = Store(reference)
+    assert store.done().all()
+    rows = (reference / "summary.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    assert header[:3] == ["run", "status", "hub.mass"]
+    assert "hub.omega_BN_B[0]" in header and "arm.body[2].I_Sc_S[0][1]" in header
+    assert "final.attitude_error" in header and "final.arm.body[1].theta" in header
+    assert len(rows) == RUNS + 1
+    assert all(r.split(",")[1] == "ok" for r in rows[1:])
+    # every draw differs from the nominal and from the other runs
+    values = np.array([store.run_values(i) for i in range(RUNS)])
+    assert len({tuple(v) for v in values}) == RUNS
+    nominal = tomllib.loads((reference / "scenario.toml").read_text())
+    assert nominal == tomllib.loads(SCENARIO.read_text())
+
+
+def test_same_out_with_two_workers(reference, tmp_path):
+    out = tmp_path / "two"
+    assert mc_run(out, "--workers", "2") == 0
+    assert_same_folder(reference, out)
+
+
+def test_same_out_on_a_dask_cluster(reference, tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        out = tmp_path / "dask"
+        assert mc_run(out, "--scheduler", cluster.scheduler_address) == 0
+    assert_same_folder(reference, out)
+
+
+def test_scenario_of_a_run_reproduces_it_bit_for_bit(reference, tmp_path):
+    store = Store(reference)
+    for run in (0, 4):
+        toml = tmp_path / f"run{run}.toml"
+        assert main(["mc", "scenario", str(reference), str(run), "-o", str(toml)]) == 0
+        doc = tomllib.loads(toml.read_text())
+        # the dispersed values are written in, exactly as recorded
+        assert doc["hub"]["mass"] == store.run_values(run)[0]
+        again = tmp_path / f"run{run}.npz"
+        assert main(["run", str(toml), "-o", str(again), "-q"]) == 0
+        extracted = tmp_path / f"mc{run}.npz"
+        assert main(["mc", "trajectory", str(reference), str(run), "-o", str(extracted)]) == 0
+        a, b = np.load(again), np.load(extracted)
+        assert sorted(a.files) == sorted(b.files)
+        for key in a.files:
+            if key != "wall_time":
+                assert a[key].dtype == b[key].dtype and np.array_equal(a[key], b[key]), key
+
+
+def test_dispersions_are_applied(reference):
+    """What the runs integrated carries the recorded values: the initial hub
+    attitude and rate, and the spacecraft mass."""
+    store = Store(reference)
+    cols = store.value_columns
+    layout, at = {}, 0
+    for name, width in store.channels:
+        layout[name] = slice(at, at + width)
+        at += width
+    for run in range(RUNS):
+        v, rows, meta = store.run_values(run), store.run_rows(run), store.run_meta(run)
+        val = lambda key: np.array([v[cols.index(f"{key}[{i}]")] for i in range(3)])  # noqa: E731
+        assert np.array_equal(rows[0, layout["omega_BN_B"]], val("hub.omega_BN_B"))
+        assert np.array_equal(rows[0, layout["sigma_BN"]], val("hub.sigma_BN"))
+        assert meta["m_sc"] == pytest.approx(v[cols.index("hub.mass")] + 5.0 + 3.0 + 2.0, rel=1e-14)
+
+
+def test_trajectory_readable_by_verify_and_plot(reference, tmp_path):
+    npz = tmp_path / "r1.npz"
+    assert main(["mc", "trajectory", str(reference), "1", "-o", str(npz)]) == 0
+    assert main(["verify", str(npz)]) == 0
+    assert main(["plot", str(npz), "-o", str(tmp_path / "fig")]) == 0
+    assert len(list((tmp_path / "fig").glob("*.png"))) >= 2
+
+
+def test_keep_and_output_dt_and_trajectory_from_the_record(reference, tmp_path):
+    out = tmp_path / "lean"
+    assert mc_run(out, "--workers", "1", "--keep", "sigma_BN,theta", "--output-dt", "0.5") == 0
+    store = Store(out)
+    assert store.channels == [("t", 1), ("sigma_BN", 3), ("theta", 3)]
+    assert np.allclose(store.times, [0.0, 0.5, 1.0, 1.5, 2.0])
+    assert store.traj.shape == (RUNS, 5, 7)
+    # the dispersed values do not depend on the retention
+    assert np.array_equal(store.values[:], Store(reference).values[:])
+    # a run whose channels were not all kept is integrated again from its record
+    npz = tmp_path / "r2.npz"
+    assert main(["mc", "trajectory", str(out), "2", "-o", str(npz)]) == 0
+    traj = load_trajectory(npz)
+    assert np.array_equal(traj.sigma_BN, store.run_rows(2)[:, 1:4])
+    assert np.array_equal(traj.theta, store.run_rows(2)[:, 4:])
+    full = load_trajectory(_extract(reference, 2, tmp_path))
+    assert np.array_equal(traj.theta[-1], full.theta[-1])  # same integration, coarser rows
+
+
+def _extract(out: Path, run: int, tmp_path: Path) -> Path:
+    npz = tmp_path / f"full{run}.npz"
+    assert main(["mc", "trajectory", str(out), str(run), "-o", str(npz)]) == 0
+    return npz
+
+
+def test_summary_prints_statistics_and_writes_figures(reference, tmp_path, capsys):
+    assert main(["mc", "summary", str(reference), "--plot", str(tmp_path / "figs")]) == 0
+    text = capsys.readouterr().out
+    assert f"{RUNS} runs, {RUNS} ok" in text
+    assert "final.attitude_error" in text and "worst 5 runs" in text and "hub.mass = " in text
+    names = sorted(p.name for p in (tmp_path / "figs").glob("*.png"))
+    assert names == ["mc_dispersed_histograms.png", "mc_final_histograms.png", "mc_hinges.png",
+                     "mc_hub.png"]
+
+
+# -- failures on record ------------------------------------------------------
+
+def test_bad_draws_and_diverging_runs_are_recorded(tmp_path, capsys):
+    disp = tmp_path / "wild.toml"
+    disp.write_text('[[dispersion]]\nkey = "hub.mass"\ndist = "normal"\nstd = 150.0\n\n'
+                    '[[dispersion]]\nkey = "arm.body[1].k"\ndist = "uniform"\nlow = 1.0\nhigh = 1e12\n')
+    out = tmp_path / "wild"
+    assert mc_run(out, "--workers", "1", disp=disp, runs=8) == 0
+    store = Store(out)
+    status = [store.run_meta(i)["status"] for i in range(8)]
+    bad = [i for i, s in enumerate(status) if s.startswith("bad draw: hub.mass: must be > 0")]
+    diverged = [i for i, s in enumerate(status) if s.startswith("integration failed at t = ")]
+    assert bad and diverged, status
+    masses = store.values[:, 0]
+    assert all(masses[i] <= 0.0 for i in bad)
+    err = capsys.readouterr().err
+    assert f"run {bad[0]}: bad draw: hub.mass" in err
+    with open(out / "summary.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows[bad[0]]["status"].startswith("bad draw: hub.mass: must be > 0")
+    assert rows[bad[0]]["final.attitude_error"] == ""
+    assert float(rows[bad[0]]["hub.mass"]) == masses[bad[0]]
+
+
+# -- kill and resume ---------------------------------------------------------
+
+SLOW = SCENARIO.read_text().replace("duration = 2.0", "duration = 30.0")
+
+
+def _driver(args, cwd):
+    return subprocess.Popen([sys.executable, "-m", "kanechain.cli", "mc", *args], cwd=cwd,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+
+
+def _done(out: Path) -> int:
+    meta = out / "runs.zarr" / "meta" / "c"
+    return len(list(meta.iterdir())) if meta.is_dir() else 0
+
+
+def _kill_when(proc, out: Path, runs_done: int, victim="driver") -> None:
+    deadline = time.monotonic() + 120
+    while not (out / "campaign.toml").exists() or _done(out) < runs_done:
+        assert proc.poll() is None, proc.stderr.read().decode()
+        assert time.monotonic() < deadline
+        time.sleep(0.005)
+    if victim == "driver":
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        # the orphaned pool workers are ours: end them
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    else:
+        children = [int(p) for p in Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()]
+        workers = [c for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+        os.kill(workers[0], signal.SIGKILL)
+
+
+def _slow_campaign(tmp_path, runs: int, seed: int):
+    """A scenario whose runs take long enough to be caught mid-campaign, the
+    arguments of a campaign of it, and that campaign run uninterrupted."""
+    scenario = tmp_path / "slow.toml"
+    scenario.write_text(SLOW)
+    args = [str(scenario), "-n", str(runs), "--seed", str(seed), "--dispersions", str(DISPERSIONS)]
+    ref = tmp_path / "ref"
+    assert main(["mc", "run", *args, "-o", str(ref), "--workers", "2", "-q"]) == 0
+    return args, ref
+
+
+def test_killed_driver_resumes_to_the_same_out(tmp_path):
+    args, ref = _slow_campaign(tmp_path, 10, 3)
+    out = tmp_path / "out"
+    proc = _driver(["run", *args, "-o", str(out), "--workers", "2", "-q"], tmp_path)
+    _kill_when(proc, out, 0)  # as soon as the store exists
+    assert not Store(out).done().any()
+    proc = _driver(["resume", str(out), "--workers", "2", "-q"], tmp_path)
+    _kill_when(proc, out, 5)  # half-way
+    assert 5 <= Store(out).done().sum() < 10 and not (out / "summary.csv").exists()
+    assert main(["mc", "resume", str(out), "--workers", "1", "-q"]) == 0
+    assert_same_folder(ref, out)
+
+
+def test_killed_worker_does_not_lose_or_repeat_runs(tmp_path):
+    args, ref = _slow_campaign(tmp_path, 8, 5)
+    out = tmp_path / "out"
+    proc = _driver(["run", *args, "-o", str(out), "--workers", "2"], tmp_path)
+    _kill_when(proc, out, 2, victim="worker")
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err.decode()
+    assert "a worker process died" in err.decode()
+    assert_same_folder(ref, out)
+
+
+# -- bad input: exit 2, one line, nothing written ----------------------------
+
+GOOD = '[[dispersion]]\nkey = "hub.mass"\ndist = "normal"\nstd = 1.0\n'
+MALFORMED = {
+    "not toml": ("[[dispersion]\n", "not valid TOML"),
+    "no entries": ("x = 1\n", "x: unknown key"),
+    "empty": ("", "expected one or more [[dispersion]]"),
+    "unknown key": ('[[dispersion]]\nkey = "hub.masss"\ndist = "normal"\nstd = 1.0\n',
+                    "dispersion[1] (hub.masss): key: hub: no key 'masss'"),
+    "unknown effector": ('[[dispersion]]\nkey = "boom.k"\ndist = "normal"\nstd = 1.0\n',
+                         "'boom' is neither a table nor an effector"),
+    "body out of range": ('[[dispersion]]\nkey = "arm.body[3].k"\ndist = "normal"\nstd = 1.0\n',
+                          "body[3]: there are 2"),
+    "absent key": ('[[dispersion]]\nkey = "arm.body[1].theta"\ndist = "normal"\nstd = 1.0\n',
+                   "no key 'theta' in the scenario file"),
+    "not numeric": ('[[dispersion]]\nkey = "hub.controller.type"\ndist = "normal"\nstd = 1.0\n',
+                    "not numeric"),
+    "simulation": ('[[dispersion]]\nkey = "simulation.dt"\ndist = "normal"\nstd = 1.0\n',
+                   "[simulation] cannot be dispersed"),
+    "table": ('[[dispersion]]\nkey = "hub.controller"\ndist = "normal"\nstd = 1.0\n',
+              "names a table"),
+    "unknown dist": ('[[dispersion]]\nkey = "hub.mass"\ndist = "gauss"\nstd = 1.0\n',
+                     "dist: expected one of"),
+    "missing parameter": ('[[dispersion]]\nkey = "hub.mass"\ndist = "uniform"\nlow = 1.0\n',
+                          "high: missing"),
+    "unknown parameter": ('[[dispersion]]\nkey = "hub.mass"\ndist = "normal"\nstd = 1.0\nlo = 2\n',
+                          "lo: unknown parameter"),
+    "negative std": ('[[dispersion]]\nkey = "hub.mass"\ndist = "normal"\nstd = -1.0\n',
+                     "std: must be >= 0"),
+    "low above high": ('[[dispersion]]\nkey = "hub.mass"\ndist = "uniform"\nlow = 2.0\nhigh = 1.0\n',
+                       "low: must be below high"),
+    "wrong length": ('[[dispersion]]\nkey = "hub.omega_BN_B"\ndist = "normal"\nstd = [1.0, 2.0]\n',
+                     "std: expected 1 or 3 numbers"),
+    "attitude of a rate": ('[[dispersion]]\nkey = "hub.omega_BN_B"\ndist = "attitude"\n'
+                           'max_angle = 0.1\n', "attitude applies to an MRP"),
+    "angle too large": ('[[dispersion]]\nkey = "hub.sigma_BN"\ndist = "attitude"\nmax_angle = 4.0\n',
+                        "max_angle: must be in (0, pi]"),
+    "inertia of a vector": ('[[dispersion]]\nkey = "hub.r_BcB_B"\ndist = "inertia"\n'
+                            'moment_std = 0.1\nmax_angle = 0.1\n', "inertia applies to an inertia"),
+    "normal on a matrix": ('[[dispersion]]\nkey = "hub.I_Bc_B"\ndist = "normal"\nstd = 1.0\n',
+                           "does not apply to a 3x3 matrix"),
+    "cone of zero": ('[[dispersion]]\nkey = "hub.controller.sigma_RN"\ndist = "cone"\n'
+                     'max_angle = 0.1\n', "needs a nonzero nominal vector"),
+    "lognormal of a negative": ('[[dispersion]]\nkey = "hub.omega_BN_B"\ndist = "lognormal"\n'
+                                'sigma = 0.1\n', "strictly positive median"),
+    "twice": (GOOD + "\n" + GOOD, "dispersion[2] (hub.mass): key: already dispersed"),
+    "string parameter": ('[[dispersion]]\nkey = "rw.mass"\ndist = "normal"\nstd = 1.0\n'
+                      '[[dispersion]]\nkey = "hub.mass"\ndist = "normal"\nstd = "1"\n',
+                      "dispersion[2] (hub.mass): std: expected a number"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED))
+def test_malformed_dispersion_file_exits_2_and_writes_nothing(case, tmp_path, capsys):
+    text, expected = MALFORMED[case]
+    disp = tmp_path / "disp.toml"
+    disp.write_text(text)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert mc_run(tmp_path / "out", "--workers", "1", disp=disp) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("kanechain: disp.toml: "), err
+    assert expected in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_a_key_that_takes_no_real_value_is_refused(tmp_path, capsys):
+    scenario = tmp_path / "panel.toml"
+    scenario.write_text(SCENARIO.read_text() + '\n[[effector]]\ntype = "flexible_panel"\nname = "p"\n'
+                        'length = 4.0\nwidth = 1.0\nthickness = 0.1\nmass = 10.0\nn_subpanels = 2\n'
+                        'r_HB_B = [0.0, 1.0, 0.0]\nk_bending = 10.0\n')
+    disp = tmp_path / "disp.toml"
+    disp.write_text('[[dispersion]]\nkey = "p.n_subpanels"\ndist = "normal"\nstd = 1.0\n')
+    assert mc_run(tmp_path / "out", "--workers", "1", disp=disp, scenario=scenario) == 2
+    assert "p.n_subpanels): key: does not take a real value" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["-n", "0"], "-n: must be >= 1"),
+    (["--seed", "-1"], "--seed: must be >= 0"),
+    (["--workers", "0"], "--workers: must be >= 1"),
+    (["--keep", "theta,nope"], "--keep: no trajectory channel 'nope'"),
+    (["--output-dt", "0.015"], "--output-dt: 0.015 is not a multiple of dt"),
+    (["--scheduler", "tcp://127.0.0.1:notaport"], "--scheduler: cannot connect"),
+    (["--scheduler", "cluster.json"], "--scheduler: cluster.json: no such scheduler file"),
+    (["--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"], "give --workers (local) or"),
+])
+def test_bad_arguments_exit_2_and_write_nothing(args, expected, tmp_path, capsys):
+    assert mc_run(tmp_path / "out", *args) == 2  # argparse keeps the last -n / --seed
+    err = capsys.readouterr().err.strip()
+    assert expected in err and err.count("\n") == 0, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_existing_out_and_bad_run_numbers(reference, tmp_path, capsys):
+    assert mc_run(reference, "--workers", "1") == 2
+    assert "exists (to finish a campaign there: kanechain mc resume" in capsys.readouterr().err
+    assert main(["mc", "scenario", str(reference), str(RUNS), "-o", str(tmp_path / "x.toml")]) == 2
+    assert f"no run {RUNS}" in capsys.readouterr().err
+    assert main(["mc", "resume", str(tmp_path)]) == 2
+    assert "not a campaign folder" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_attitude_draws_stay_within_their_bound(reference):
+    """On record: every dispersed hub attitude is within 0.2 rad of the nominal."""
+    from kanechain.campaign.distributions import principal_angle
+
+    store = Store(reference)
+    cols = store.value_columns
+    nominal = mrp_to_dcm(np.array([0.1, -0.05, 0.2]))
+    for run in range(RUNS):
+        v = store.run_values(run)
+        sigma = np.array([v[cols.index(f"hub.sigma_BN[{i}]")] for i in range(3)])
+        assert 0.0 < principal_angle(mrp_to_dcm(sigma) @ nominal.T) <= 0.2
