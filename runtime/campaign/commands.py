@@ -14,6 +14,18 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
+from ..atomic import atomic_path
+from ..derivation.model import ModelError
+from ..scenario.loader import from_dict
+from ..simulation.integrate import run as integrate
+from ..simulation.trajectory import SPEC_KEYS, Trajectory
+
+# The campaign modules are imported by the commands that use them: the
+# ``kanechain`` parser builds these subcommands on every call, and a plain
+# ``kanechain run`` must not load SciPy, Zarr, tqdm or Dask.
+
 
 def add_parser(sub) -> None:
     mc = sub.add_parser("mc", help="Monte Carlo campaigns (docs/monte-carlo.md)")
@@ -75,8 +87,6 @@ def cmd_run(args) -> int:
 
     import tomli_w
 
-    from ..derivation.model import ModelError
-    from ..scenario.loader import from_dict
     from .plan import Campaign, channel_widths, prepare
     from .store import create
 
@@ -130,7 +140,6 @@ def cmd_resume(args) -> int:
 
 
 def _workers(args) -> int | None:
-    from ..derivation.model import ModelError
     from .executor import default_workers
 
     if args.workers is not None and args.scheduler is not None:
@@ -152,7 +161,6 @@ def _client(args):
 def _read_toml(path: Path) -> dict:
     import tomllib
 
-    from ..derivation.model import ModelError
 
     try:
         with open(path, "rb") as fh:
@@ -217,7 +225,6 @@ def _execute(store, prepared, workers, client, quiet: bool) -> int:
 
 def _run_record(out: str, run: int):
     """(store, prepared, meta, values) of a finished run, or a ModelError."""
-    from ..derivation.model import ModelError
     from .draws import unflatten
     from .plan import prepare
     from .store import Store
@@ -240,7 +247,6 @@ def _run_record(out: str, run: int):
 def _scenario_text(out: str, run: int) -> tuple[str, dict]:
     import tomli_w
 
-    from ..derivation.model import ModelError
     from .draws import scenario_document
 
     store, prepared, meta, values = _run_record(out, run)
@@ -255,7 +261,6 @@ def _scenario_text(out: str, run: int) -> tuple[str, dict]:
 
 
 def cmd_scenario(args) -> int:
-    from ..atomic import atomic_path
 
     text, _ = _scenario_text(args.out, args.run)
     path = _output(args.output)
@@ -266,10 +271,6 @@ def cmd_scenario(args) -> int:
 
 
 def cmd_trajectory(args) -> int:
-    import numpy as np
-
-    from ..derivation.model import ModelError
-    from ..simulation.trajectory import SPEC_KEYS, Trajectory
     from .draws import scenario_document
     from .plan import channel_widths
 
@@ -280,9 +281,6 @@ def cmd_trajectory(args) -> int:
     layout = store.channels
     if {name for name, _ in layout} != set(channel_widths(prepared.scenario)):
         # not every channel was kept: the record reproduces the run exactly
-        from ..simulation.integrate import run as integrate
-        from ..scenario.loader import from_dict
-
         print(f"kanechain mc: run {args.run} was stored with --keep "
               f"{','.join(n for n, _ in layout)}; integrating it again from its record",
               file=sys.stderr)
@@ -305,7 +303,6 @@ def cmd_trajectory(args) -> int:
 
 
 def _output(name: str) -> Path:
-    from ..derivation.model import ModelError
 
     path = Path(name)
     if not path.parent.is_dir():
@@ -316,9 +313,6 @@ def _output(name: str) -> Path:
 # -- mc summary --------------------------------------------------------------
 
 def cmd_summary(args) -> int:
-    import numpy as np
-
-    from ..derivation.model import ModelError
     from . import statistics
     from .store import Store
 
