@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.plotting import _pyplot, _save
+from ..analysis.plotting import finish, pyplot
 from . import statistics
 from .store import Store
 
@@ -32,7 +32,7 @@ def hinge_envelopes(store: Store, runs: np.ndarray, path: Path) -> Path | None:
     kept = dict(store.channels)
     if "theta" not in kept or not len(runs):
         return None
-    plt = _pyplot()
+    plt = pyplot()
     dofs = list(store.traj.attrs["dof_names"])[:MAX_PANELS]
     theta = store.channel("theta", runs)
     t = store.times
@@ -49,12 +49,8 @@ def hinge_envelopes(store: Store, runs: np.ndarray, path: Path) -> Path | None:
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
-    fig.suptitle(f"hinge angles over {len(runs)} runs: median and 1-99 % envelope", fontsize=11)
     axes.flat[0].legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return finish(fig, f"hinge angles over {len(runs)} runs: median and 1-99 % envelope", path)
 
 
 def hub_envelopes(store: Store, runs: np.ndarray, path: Path) -> Path | None:
@@ -62,7 +58,7 @@ def hub_envelopes(store: Store, runs: np.ndarray, path: Path) -> Path | None:
     att = statistics.attitude_error_series(store, runs)
     if (att is None and "omega_BN_B" not in kept) or not len(runs):
         return None
-    plt = _pyplot()
+    plt = pyplot()
     t = store.times
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     if att is not None:
@@ -82,11 +78,7 @@ def hub_envelopes(store: Store, runs: np.ndarray, path: Path) -> Path | None:
     for ax in axes:
         ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"hub over {len(runs)} runs: median and 1-99 % envelope", fontsize=11)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return finish(fig, f"hub over {len(runs)} runs: median and 1-99 % envelope", path)
 
 
 HEADLINE = ("final.attitude_error", "final.rate", "peak.", "drift.")
@@ -99,7 +91,7 @@ def histograms(columns: list[str], X: np.ndarray, title: str, path: Path,
             and (only is None or c.startswith(only))][:MAX_PANELS * 2]
     if not keep:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     cols = min(4, len(keep))
     rows = math.ceil(len(keep) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.4 * rows + 0.6), squeeze=False)
@@ -111,11 +103,7 @@ def histograms(columns: list[str], X: np.ndarray, title: str, path: Path,
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
     for ax in list(axes.flat)[len(keep):]:
         ax.set_visible(False)
-    fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return finish(fig, title, path)
 
 
 def all_figures(store: Store, t: statistics.Table, folder) -> list[Path]:
