@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from kanechain.campaign.store import Store
 from kanechain.cli import main
@@ -363,12 +364,12 @@ def test_existing_out_and_bad_run_numbers(reference, tmp_path, capsys):
 
 def test_attitude_draws_stay_within_their_bound(reference):
     """On record: every dispersed hub attitude is within 0.2 rad of the nominal."""
-    from kanechain.campaign.distributions import principal_angle
-
+    
     store = Store(reference)
     cols = store.value_columns
     nominal = mrp_to_dcm(np.array([0.1, -0.05, 0.2]))
     for run in range(RUNS):
         v = store.run_values(run)
         sigma = np.array([v[cols.index(f"hub.sigma_BN[{i}]")] for i in range(3)])
-        assert 0.0 < principal_angle(mrp_to_dcm(sigma) @ nominal.T) <= 0.2
+        angle = Rotation.from_matrix((mrp_to_dcm(sigma) @ nominal.T).T).magnitude()
+        assert 0.0 < angle <= 0.2

@@ -12,15 +12,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy import stats
+from scipy.spatial.transform import Rotation
 
 from kanechain.campaign.dispersions import read
-from kanechain.campaign.distributions import principal_angle
+from kanechain.campaign.distributions import dcm_to_mrp
 from kanechain.campaign.draws import draw, rng_for
 from kanechain.derivation.reference import mrp_to_dcm
 
 SCENARIO = tomllib.loads((Path(__file__).resolve().parent / "data" / "mc_tiny.toml").read_text())
 N, N_PHYSICAL = 2000, 10_000
 P_MIN = 1e-3  # KS p-value floor (the draws are seeded, so the test is deterministic)
+
+
+def principal_angle(C: np.ndarray) -> float:
+    """Angle of the rotation whose (passive) DCM is C, by SciPy (an oracle
+    independent of the module's own rotation code)."""
+    return float(Rotation.from_matrix(np.asarray(C).T).magnitude())
 
 
 def entry(text: str):
@@ -191,3 +198,19 @@ def test_a_runs_draws_depend_only_on_seed_and_run():
                 "d.toml", SCENARIO)
     extended = draw(more, 5, 3)
     assert all(np.array_equal(u, v) for u, v in zip(forward[3], extended[:len(dispersions)]))
+
+
+def test_dcm_to_mrp_inverts_mrp_to_dcm_everywhere():
+    """Round trip over rotations of every size, including near 180 deg where
+    Shepperd's method switches pivots, against SciPy's MRPs."""
+    rng = np.random.default_rng(4)
+    for angle in [0.0, 1e-9, 0.3, 1.5, 3.0, np.pi - 1e-6, np.pi]:
+        for _ in range(20):
+            axis = rng.standard_normal(3)
+            axis /= np.linalg.norm(axis)
+            C = Rotation.from_rotvec(angle * axis).as_matrix().T
+            sigma = dcm_to_mrp(C)
+            assert np.linalg.norm(sigma) <= 1.0 + 1e-15
+            assert np.allclose(mrp_to_dcm(sigma), C, rtol=0, atol=1e-14)
+            if angle < 3.0:
+                assert np.allclose(sigma, Rotation.from_matrix(C.T).as_mrp(), rtol=0, atol=1e-14)

@@ -20,7 +20,7 @@ from ..atomic import atomic_path
 from ..derivation.model import ModelError
 from ..scenario.loader import from_dict
 from ..simulation.integrate import run as integrate
-from ..simulation.trajectory import SPEC_KEYS, Trajectory
+from ..simulation.trajectory import Trajectory
 
 # The campaign modules are imported by the commands that use them: the
 # ``kanechain`` parser builds these subcommands on every call, and a plain
@@ -87,7 +87,7 @@ def cmd_run(args) -> int:
 
     import tomli_w
 
-    from .plan import Campaign, channel_widths, prepare
+    from .plan import Campaign, channel_shapes, prepare
     from .store import create
 
     for flag, value, low in (("-n", args.runs, 1), ("--seed", args.seed, 0)):
@@ -101,13 +101,13 @@ def cmd_run(args) -> int:
         raise ModelError("-o", f"folder {str(out.parent)!r} does not exist")
     doc = _read_toml(Path(args.scenario))
     try:
-        scenario = from_dict(doc)
+        from_dict(doc)
     except ModelError as err:
         raise err.with_source(Path(args.scenario).name) from None
     if args.output_dt is not None:
         doc["simulation"]["output_dt"] = args.output_dt
         try:
-            scenario = from_dict(doc)
+            from_dict(doc)
         except ModelError as err:
             raise ModelError("--output-dt", err.message) from None
     text = tomli_w.dumps(doc)
@@ -119,8 +119,8 @@ def cmd_run(args) -> int:
         raise ModelError("(file)", f"cannot read: {err.strerror}", str(disp_path)) from None
     except UnicodeDecodeError:
         raise ModelError("(file)", "not a text file", str(disp_path)) from None
-    widths = channel_widths(scenario)
-    keep = tuple(widths) if args.keep is None else tuple(k.strip() for k in args.keep.split(",") if k.strip())
+    keep = (tuple(channel_shapes(doc)) if args.keep is None
+            else tuple(k.strip() for k in args.keep.split(",") if k.strip()))
     campaign = Campaign(text, disp_text, disp_path.name, args.seed, args.runs, keep)
     prepared = prepare(campaign)
     client = _client(args)
@@ -272,14 +272,13 @@ def cmd_scenario(args) -> int:
 
 def cmd_trajectory(args) -> int:
     from .draws import scenario_document
-    from .plan import channel_widths
 
     store, prepared, meta, values = _run_record(args.out, args.run)
     if meta["status"] != "ok":
         raise ModelError("RUN", f"run {args.run} has no trajectory: {meta['status']}")
     path = _output(args.output)
     layout = store.channels
-    if {name for name, _ in layout} != set(channel_widths(prepared.scenario)):
+    if {name for name, _ in layout} != set(prepared.all_channels):
         # not every channel was kept: the record reproduces the run exactly
         print(f"kanechain mc: run {args.run} was stored with --keep "
               f"{','.join(n for n, _ in layout)}; integrating it again from its record",
@@ -291,7 +290,7 @@ def cmd_trajectory(args) -> int:
         rows, at, arrays = store.run_rows(args.run), 0, {}
         for name, width in layout:
             block = rows[:, at:at + width]
-            arrays[name] = block[:, 0].copy() if SPEC_KEYS.get(name, 0) is None else block.copy()
+            arrays[name] = block[:, 0].copy() if name in store.flat else block.copy()
             at += width
         traj = Trajectory(dof_names=np.array(store.traj.attrs["dof_names"], dtype=str),
                           name=store.traj.attrs["name"], m_sc=meta["m_sc"], mu=meta["mu"],

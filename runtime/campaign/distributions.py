@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 from scipy.special import ndtr, ndtri
 
 from ..derivation.reference import mrp_to_dcm, prv_dcm
@@ -99,9 +98,27 @@ def small_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
 
 
 def dcm_to_mrp(C: np.ndarray) -> np.ndarray:
-    """sigma with mrp_to_dcm(sigma) = C, the short set (|sigma| <= 1).  SciPy's
-    rotation matrices are active, the spec's DCMs passive: C = R^T."""
-    return Rotation.from_matrix(np.asarray(C).T).as_mrp()
+    """sigma with mrp_to_dcm(sigma) = C, the short set (|sigma| <= 1): the
+    Euler parameters by Shepperd's method (from the largest of their squares,
+    so no division loses digits), then sigma = beta_1:3 / (1 + beta_0) with
+    beta_0 >= 0."""
+    C = np.asarray(C, float)
+    tr = C[0, 0] + C[1, 1] + C[2, 2]
+    sq = np.array([1.0 + tr, 1.0 + 2.0 * C[0, 0] - tr, 1.0 + 2.0 * C[1, 1] - tr,
+                   1.0 + 2.0 * C[2, 2] - tr]) / 4.0
+    k = int(np.argmax(sq))
+    b = np.empty(4)
+    b[k] = math.sqrt(sq[k])
+    # the products beta_i beta_j of the DCM's off-diagonal sums and differences
+    p = {(0, 1): (C[1, 2] - C[2, 1]) / 4.0, (0, 2): (C[2, 0] - C[0, 2]) / 4.0,
+         (0, 3): (C[0, 1] - C[1, 0]) / 4.0, (1, 2): (C[0, 1] + C[1, 0]) / 4.0,
+         (1, 3): (C[2, 0] + C[0, 2]) / 4.0, (2, 3): (C[1, 2] + C[2, 1]) / 4.0}
+    for j in range(4):
+        if j != k:
+            b[j] = p[(min(j, k), max(j, k))] / b[k]
+    if b[0] < 0.0:
+        b = -b
+    return b[1:] / (1.0 + b[0])
 
 
 def attitude_mrp(rng: np.random.Generator, sigma: np.ndarray, max_angle: float) -> np.ndarray:
@@ -110,11 +127,6 @@ def attitude_mrp(rng: np.random.Generator, sigma: np.ndarray, max_angle: float) 
 
 def attitude_dcm(rng: np.random.Generator, C: np.ndarray, max_angle: float) -> np.ndarray:
     return small_rotation(rng, max_angle) @ C
-
-
-def principal_angle(C: np.ndarray) -> float:
-    """The angle of the rotation C (0..pi)."""
-    return float(Rotation.from_matrix(np.asarray(C).T).magnitude())
 
 
 def physical_moments(m: np.ndarray) -> bool:

@@ -9,9 +9,10 @@ identically in every process.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 
 import numpy as np
@@ -19,14 +20,14 @@ import numpy as np
 from ..derivation.model import ModelError
 from ..scenario.loader import from_dict
 from ..scenario import QUANTITIES, Scenario, affected
-from ..simulation.trajectory import SPEC_KEYS
+from ..simulation.integrate import run as integrate
+from ..simulation.trajectory import Trajectory
 from . import figures_of_merit
 from .dispersions import Dispersion
 from .dispersions import read as read_dispersions
 from .draws import column_names
 
 SCENARIO_FILE = "scenario.toml"  # the nominal scenario as every run starts from it
-OPTIONAL_CHANNELS = ("theta_ref", "theta_dot_ref", "L_ctrl_B", "sigma_BR")
 
 
 @dataclass(frozen=True)
@@ -48,16 +49,20 @@ class Campaign:
         return h.hexdigest()
 
 
-def channel_widths(scenario: Scenario) -> dict[str, int]:
-    """Every trajectory array a run of this scenario has, with its columns
-    per row.  ``t`` is one of them: the loop records the times it reached,
-    which may differ from the nominal grid by round-off."""
-    n = scenario.model.n_total
-    out = {k: (1 if cols is None else n if cols == "n" else cols) for k, cols in SPEC_KEYS.items()}
-    out.update(theta_ref=n, theta_dot_ref=n, L_ctrl_B=3)
-    if scenario.controller is not None:
-        out["sigma_BR"] = 3
-    return out
+def channel_shapes(nominal: dict) -> dict[str, tuple]:
+    """Every per-row array a run of this scenario writes to its trajectory
+    file, with its shape per row (``()`` for one number per row), read off a
+    one-step run of the nominal document, so the layout follows whatever the
+    integrator records.  ``t`` is one of them: the loop records the times it
+    reached, which may differ from the nominal grid by round-off."""
+    probe = copy.deepcopy(nominal)
+    probe["simulation"]["duration"] = probe["simulation"]["dt"]
+    probe["simulation"]["output_dt"] = probe["simulation"]["dt"]
+    traj = integrate(from_dict(probe))
+    rows = traj.t.shape[0]
+    return {f.name: getattr(traj, f.name).shape[1:] for f in fields(Trajectory)
+            if f.name != "dof_names" and isinstance(getattr(traj, f.name), np.ndarray)
+            and getattr(traj, f.name).shape[:1] == (rows,)}
 
 
 def conserved(scenario: Scenario) -> tuple[str, ...]:
@@ -74,7 +79,9 @@ class Prepared:
     scenario: Scenario                    # the nominal scenario
     dispersions: tuple[Dispersion, ...]
     value_columns: tuple[str, ...]
-    channels: tuple[tuple[str, int], ...]  # kept channels and their widths
+    channels: tuple[tuple[str, int], ...]  # kept channels and their columns per row
+    flat: tuple[str, ...]                 # the kept channels with one number per row
+    all_channels: tuple[str, ...]         # every channel a run has
     final_columns: tuple[str, ...]
     conserved: tuple[str, ...]
 
@@ -95,13 +102,14 @@ def prepare(campaign: Campaign) -> Prepared:
     except ModelError as err:
         raise err.with_source(SCENARIO_FILE) from None
     dispersions = read_dispersions(campaign.dispersions_toml, campaign.dispersions_name, nominal)
-    widths = channel_widths(scenario)
-    unknown = [k for k in campaign.keep if k not in widths]
+    shapes = channel_shapes(nominal)
+    unknown = [k for k in campaign.keep if k not in shapes]
     if unknown:
         raise ModelError("--keep", f"no trajectory channel {unknown[0]!r} in this scenario "
-                                   f"(channels: {', '.join(widths)})")
+                                   f"(channels: {', '.join(shapes)})")
     cons = conserved(scenario)
     finals = figures_of_merit.names(scenario.model.dof_names, scenario.controller is not None, cons)
     keep = ("t", *(k for k in campaign.keep if k != "t"))  # every run keeps its times
     return Prepared(campaign, nominal, scenario, dispersions, tuple(column_names(dispersions)),
-                    tuple((k, widths[k]) for k in keep), tuple(finals), cons)
+                    tuple((k, int(np.prod(shapes[k]))) for k in keep),
+                    tuple(k for k in keep if shapes[k] == ()), tuple(shapes), tuple(finals), cons)

@@ -5,7 +5,7 @@
     OUT/dispersions.toml  the dispersion file, verbatim
     OUT/runs.zarr/        Zarr v3 group, one chunk per run along the first axis:
         t       (K,)          the nominal output times (for figures; each run keeps its own)
-        traj    (N, K, C)     the retained channels side by side (attrs: channels)
+        traj    (N, K, C)     the retained channels side by side (attrs: channels, flat)
         values  (N, V)        the dispersed values (attrs: columns)
         final   (N, F)        final-state figures (attrs: columns)
         meta    (N,)          JSON per run: status and the run's scalars
@@ -85,6 +85,7 @@ def _arrays(path: Path, n: int, p: Prepared) -> None:
     traj = g.create_array("traj", shape=(n, K, p.width), chunks=(1, K, max(p.width, 1)),
                           dtype="f8", fill_value=np.nan)
     traj.attrs["channels"] = [[name, width] for name, width in p.channels]
+    traj.attrs["flat"] = list(p.flat)
     traj.attrs["dof_names"] = list(p.scenario.model.dof_names)
     traj.attrs["name"] = p.scenario.name
     values = g.create_array("values", shape=(n, len(p.value_columns)),
@@ -124,6 +125,11 @@ class Store:
     @property
     def channels(self) -> list[tuple[str, int]]:
         return [(name, int(w)) for name, w in self.traj.attrs["channels"]]
+
+    @property
+    def flat(self) -> list[str]:
+        """The stored channels with one number per row (1-D in a trajectory file)."""
+        return list(self.traj.attrs["flat"])
 
     @property
     def value_columns(self) -> list[str]:
