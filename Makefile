@@ -60,6 +60,7 @@ bench: $(VENV)/.bench-installed
 	$(VPY) -m benchmarks.basilisk_step
 	$(VPY) -m benchmarks.actuator_step
 	$(VPY) -m benchmarks.interface_cost
+	$(VPY) -m benchmarks.bench_mc
 	$(VPY) -m benchmarks.report
 
 # both paper scenarios (Sec. VI): runs, summaries, figures in out/scenarios

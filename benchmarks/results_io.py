@@ -1,6 +1,6 @@
 """benchmarks/results.json: ``{"cpu": ..., "rows": [...]}``, written by
 several benchmark scripts of one ``make bench`` run.  Each script merges its
-rows, replacing only earlier rows of the same (benchmark, impl, n), so no
+rows, replacing only earlier rows of the same (benchmark, impl, n, workers), so no
 script clobbers another's."""
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ def load(path: Path = RESULTS) -> dict:
 
 
 def merge_rows(rows: list[dict], path: Path = RESULTS, **extra) -> None:
-    """Replace rows with the same (benchmark, impl, n); keep everyone else's.
+    """Replace rows with the same (benchmark, impl, n, workers); keep everyone else's.
     ``extra`` top-level keys (e.g. a run's agreement summary) are set too."""
     data = load(path)
-    key = lambda r: (r.get("benchmark"), r.get("impl"), r.get("n"))
+    key = lambda r: (r.get("benchmark"), r.get("impl"), r.get("n"), r.get("workers"))
     new = {key(r) for r in rows}
     data["rows"] = [r for r in data["rows"] if key(r) not in new] + rows
     data["cpu"] = cpu_model()

@@ -111,6 +111,13 @@ def _mat(m) -> list:
 
 def _spinning_body(body, module):
     sb = module.SpinningBody()
+    set_spinning_body(sb, body)
+    return sb
+
+
+def set_spinning_body(sb, body) -> None:
+    """Write a kanechain Body's fields into a Basilisk SpinningBody (a new
+    one, or one an effector holds, from ``getSpinningBody(i)``)."""
     sb.setMass(body.mass)
     sb.setISPntSc_S(_mat(body.I_Sc_S))
     sb.setDCM_S0P(_mat(body.dcm_S0P))
@@ -121,7 +128,6 @@ def _spinning_body(body, module):
     sb.setThetaDotInit(body.hinge.theta_dot)
     sb.setK(body.hinge.k)
     sb.setC(body.hinge.c)
-    return sb
 
 
 def initial_C_state(model: Model, hub: HubState) -> tuple[np.ndarray, np.ndarray]:
