@@ -373,3 +373,23 @@ def test_attitude_draws_stay_within_their_bound(reference):
         sigma = np.array([v[cols.index(f"hub.sigma_BN[{i}]")] for i in range(3)])
         angle = Rotation.from_matrix((mrp_to_dcm(sigma) @ nominal.T).T).magnitude()
         assert 0.0 < angle <= 0.2
+
+
+def test_a_campaign_needs_no_scipy(tmp_path):
+    """SciPy is an optional extra (modes): the driver and a worker's run,
+    truncated normals and attitudes included, work without it."""
+    code = f"""
+import sys
+sys.modules["scipy"] = None
+from kanechain.cli import main
+from kanechain.campaign import worker
+from kanechain.campaign.store import Store
+out = {str(tmp_path / "out")!r}
+assert main(["mc", "run", {str(SCENARIO)!r}, "--dispersions", {str(DISPERSIONS)!r}, "-n", "2",
+             "--seed", "7", "-o", out, "--workers", "1", "-q"]) == 0
+worker.install(Store(out).campaign())
+assert worker.run_one(1).status == "ok"
+assert "scipy" not in [m.split(".")[0] for m in sys.modules if sys.modules[m] is not None]
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

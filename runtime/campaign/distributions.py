@@ -11,9 +11,9 @@ same way.
 from __future__ import annotations
 
 import math
+from statistics import NormalDist
 
 import numpy as np
-from scipy.special import ndtr, ndtri
 
 from ..derivation.reference import mrp_to_dcm, prv_dcm
 
@@ -26,20 +26,35 @@ def normal(rng: np.random.Generator, mean, std, shape) -> np.ndarray:
     return mean + std * rng.standard_normal(shape)
 
 
+_STANDARD = NormalDist()
+
+
+def _phi(x: float) -> float:
+    """The standard normal CDF by erfc, which keeps its digits in the lower tail."""
+    return 0.5 * math.erfc(-x / math.sqrt(2.0))
+
+
 def truncated_normal(rng: np.random.Generator, mean, std, low, high, shape) -> np.ndarray:
     """Normal(mean, std) conditioned on low <= x <= high, per component, by
     inverting the CDF: z = Phi^-1(Phi(a) + u (Phi(b) - Phi(a))).  Bounds
     wholly in the upper tail are mirrored into the lower one, where Phi
-    keeps its digits.  A component with std = 0 is its mean."""
+    keeps its digits.  A component with std = 0 is its mean.  (The standard
+    library's NormalDist inverts Phi to full precision, so a campaign needs
+    no SciPy.)"""
     mean, std, low, high = (np.broadcast_to(np.asarray(x, float), shape) for x in (mean, std, low, high))
-    safe = np.where(std > 0.0, std, 1.0)
-    a, b = (low - mean) / safe, (high - mean) / safe
-    flip = a > 0.0
-    lo, hi = np.where(flip, -b, a), np.where(flip, -a, b)
-    u = rng.uniform(size=shape)
-    z = np.clip(ndtri(ndtr(lo) + u * (ndtr(hi) - ndtr(lo))), lo, hi)
-    z = np.where(flip, -z, z)
-    return np.where(std > 0.0, mean + safe * z, mean)
+    u = np.broadcast_to(rng.uniform(size=shape), shape)
+    out = np.empty(shape)
+    for i in np.ndindex(shape):
+        if not std[i] > 0.0:
+            out[i] = mean[i]
+            continue
+        a, b = (low[i] - mean[i]) / std[i], (high[i] - mean[i]) / std[i]
+        flip = a > 0.0
+        lo, hi = (-b, -a) if flip else (a, b)
+        p = _phi(lo) + u[i] * (_phi(hi) - _phi(lo))
+        z = min(max(_STANDARD.inv_cdf(min(max(p, 5e-324), 1.0 - 2.0 ** -53)), lo), hi)
+        out[i] = mean[i] + std[i] * (-z if flip else z)
+    return out
 
 
 def lognormal(rng: np.random.Generator, median, sigma, shape) -> np.ndarray:
