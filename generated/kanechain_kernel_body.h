@@ -34,6 +34,7 @@
 #error "define KC_FN and the model macros before including kanechain_kernel_body.h"
 #endif
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 /* ---- workspace layout (templates/layout.py) ---- */
@@ -51,24 +52,24 @@
 #define KC_BODY_S 0  /* 3: spin axis s_hat_i (Eq. 27) */
 #define KC_BODY_R_S 3  /* 3: hinge point r_{S_i/B} (Eq. 17) */
 #define KC_BODY_R_SC 6  /* 3: center of mass r_{Sc_i/B} (Eq. 17) */
-#define KC_BODY_DCM_BS 9  /* 9: [B S_i], row-major */
-#define KC_BODY_I_SC 18  /* 9: [I_{S_i,Sc_i}] in B components, row-major */
-#define KC_BODY_OMEGA_SB 27  /* 3: omega_{S_i/B} (Eq. 27) */
-#define KC_BODY_OMEGA_SN 30  /* 3: omega_{S_i/N} (Eq. 27) */
-#define KC_BODY_RPRIME_SC 33  /* 3: r'_{Sc_i/B}, B-frame derivative (Eq. 22) */
-#define KC_BODY_ACC_BIAS 36  /* 3: rddot_{Sc_i/N} with rddot_B, omegadot_B, theta_ddot = 0 (Eq. 26) */
-#define KC_BODY_ALPHA_BIAS 39  /* 3: omegadot_{S_i/N} with omegadot_B, theta_ddot = 0 (Eq. 30) */
-#define KC_BODY_U 42  /* 1: hinge torque u_i of the last kc_dynamics call (Eq. 51) */
-#define KC_BODY_ART_U 43  /* 6: U_i = [I^A_i] S_i (angular; linear), hinge i's motion subspace S_i = (s_i; 0) at S_i */
-#define KC_BODY_ART_DINV 49  /* 1: 1 / (S_i^T U_i), the articulated inertia about hinge i */
-#define KC_BODY_ART_E 50  /* 1: u_i - S_i^T p^A_i, hinge torque less the articulated bias */
-#define KC_BODY_G 51  /* 3: -(sum_{j>=i} m_j [r~_{Sc_j/S_i}]) s_i = -A*_i (Eqs. 49, 52, 53, 56) */
-#define KC_BODY_H 54  /* 3: (sum_{j>=i} [I_j] - m_j [r~_{Sc_j/B}][r~_{Sc_j/S_i}]) s_i = -B*_i (Eqs. 50, 54, 55, 57) */
-#define KC_BODY_Q 57  /* 3: (inertia of bodies i..N about S_i) s_i (Eq. 48) */
-#define KC_BODY_X 60  /* 8: row i of [A_theta B_theta C_theta], and a zero padding the row to 8 (Eq. 12) */
-#define KC_BODY_DOUBLES 68
+#define KC_BODY_I_SC 9  /* 9: [I_{S_i,Sc_i}] in B components, row-major */
+#define KC_BODY_OMEGA_SN 18  /* 3: omega_{S_i/N} (Eq. 27) */
+#define KC_BODY_RPRIME_SC 21  /* 3: r'_{Sc_i/B}, B-frame derivative (Eq. 22) */
+#define KC_BODY_ACC_BIAS 24  /* 3: rddot_{Sc_i/N} with rddot_B, omegadot_B, theta_ddot = 0 (Eq. 26) */
+#define KC_BODY_ALPHA_BIAS 27  /* 3: omegadot_{S_i/N} with omegadot_B, theta_ddot = 0 (Eq. 30) */
+#define KC_BODY_U 30  /* 1: hinge torque u_i of the last kc_dynamics call (Eq. 51) */
+#define KC_BODY_ART_U 31  /* 6: U_i = [I^A_i] S_i (angular; linear), hinge i's motion subspace S_i = (s_i; 0) at S_i */
+#define KC_BODY_ART_DINV 37  /* 1: 1 / (S_i^T U_i), the articulated inertia about hinge i */
+#define KC_BODY_ART_E 38  /* 1: u_i - S_i^T p^A_i, hinge torque less the articulated bias */
+#define KC_BODY_G 39  /* 3: -(sum_{j>=i} m_j [r~_{Sc_j/S_i}]) s_i = -A*_i (Eqs. 49, 52, 53, 56) */
+#define KC_BODY_H 42  /* 3: (sum_{j>=i} [I_j] - m_j [r~_{Sc_j/B}][r~_{Sc_j/S_i}]) s_i = -B*_i (Eqs. 50, 54, 55, 57) */
+#define KC_BODY_Q 45  /* 3: (inertia of bodies i..N about S_i) s_i (Eq. 48) */
+#define KC_BODY_X 48  /* 8: row i of [A_theta B_theta C_theta], and a zero padding the row to 8 (Eq. 12) */
+#define KC_BODY_DOUBLES 56
 
 #define KC_BODY(ws, i) ((ws) + KC_HUB_DOUBLES + (size_t)(i) * KC_BODY_DOUBLES)
+/* after the bodies: cos theta_i of every hinge, then sin theta_i (2 N_TOTAL doubles) */
+#define KC_TRIG(ws) ((ws) + KC_HUB_DOUBLES + (size_t)N_TOTAL * KC_BODY_DOUBLES)
 
 /* ---- 3-vectors and row-major 3x3 matrices ---- */
 static inline double dot3(const double a[3], const double b[3])
@@ -151,28 +152,73 @@ static inline void add_parallel_axis3(double k, const double a[3], double O[9])
 
 /* ==== phase 1: kinematics, Eqs. 17-30 ==== */
 
-/* [B S] = X [S S0]^T with X = [B S0] and [S S0] = c I - sin [s~] + (1 - c) s s^T (the spec's PRV
- * convention for a rotation by theta about the unit axis s, S0 components): row x of X becomes
- * c x + sin (x x s) + (1 - c) (x . s) s.  Also s in B components, X s, since [S S0] s = s. */
-static inline void rotate_about_axis(const double X[9], const double s[3], double theta, double dcm_BS[9],
-                                     double s_B[3])
+/* cos and sin of n angles at once (c[i], s[i]): Cody-Waite reduction by pi/2 in three parts and
+ * Cephes' minimax polynomials on [-pi/4, pi/4], written without branches so that the compiler
+ * vectorizes the loop (one libm sincos per hinge was ~110 instructions of the ~1100 per body);
+ * libm's for |x| > 2^26, where the three-part reduction stops being exact, and for NaN and inf.
+ * Within 1 ulp of 1 of libm's (tests/test_kernel_trig.py). */
+static void sincos_all(const double *restrict x, int n, double *restrict c, double *restrict s)
 {
-    const double c = cos(theta), sn = sin(theta), v = 1.0 - c;
-    for (int r = 0; r < 3; ++r) {
-        const double *x = X + 3 * r;
-        double xs[3];
-        const double d = dot3(x, s);
-        cross3(x, s, xs);
-        s_B[r] = d;
-        for (int k = 0; k < 3; ++k) dcm_BS[3 * r + k] = c * x[k] + sn * xs[k] + v * d * s[k];
+    static const double two_over_pi = 0.63661977236758134308, big = 6755399441055744.0;   /* 1.5 2^52 */
+    static const double p1 = 1.57079625129699707031, p2 = 7.54978941586159635335e-8,
+                        p3 = 5.39030285815811905290e-15;                                   /* pi/2 */
+    static const double s1 = -1.66666666666666307295e-1, s2 = 8.33333333332211858878e-3,
+                        s3 = -1.98412698295895385996e-4, s4 = 2.75573136213857245213e-6,
+                        s5 = -2.50507477628578072866e-8, s6 = 1.58962301576546568060e-10;
+    static const double c1 = 4.16666666666665929218e-2, c2 = -1.38888888888730564116e-3,
+                        c3 = 2.48015872888517045348e-5, c4 = -2.75573141792967388112e-7,
+                        c5 = 2.08757008419747316778e-9, c6 = -1.13585365213876817300e-11;
+    for (int i = 0; i < n; ++i) {
+        const double shifted = x[i] * two_over_pi + big;    /* the nearest integer q in the low bits */
+        const double q = shifted - big;
+        uint64_t qbits;
+        memcpy(&qbits, &shifted, sizeof qbits);
+        const double r = ((x[i] - q * p1) - q * p2) - q * p3, z = r * r;
+        const double sr = r + r * z * (s1 + z * (s2 + z * (s3 + z * (s4 + z * (s5 + z * s6)))));
+        const double cr = 1.0 - 0.5 * z + z * z * (c1 + z * (c2 + z * (c3 + z * (c4 + z * (c5 + z * c6)))));
+        /* quadrant q mod 4: sin = sr, cr, -sr, -cr and cos = cr, -sr, -cr, sr */
+        const int odd = (int)(qbits & 1);
+        double si = odd ? cr : sr, co = odd ? sr : cr;
+        uint64_t sb, cb;
+        memcpy(&sb, &si, sizeof sb);
+        memcpy(&cb, &co, sizeof cb);
+        sb ^= (qbits & 2) << 62;
+        cb ^= ((qbits + 1) & 2) << 62;
+        memcpy(&si, &sb, sizeof si);
+        memcpy(&co, &cb, sizeof co);
+        s[i] = si;
+        c[i] = co;
     }
+    for (int i = 0; i < n; ++i)
+        if (!(fabs(x[i]) <= 67108864.0)) { c[i] = cos(x[i]); s[i] = sin(x[i]); }
+}
+
+/* [S0 S] = [S S0]^T = c I + sin [s~] + (1 - c) s s^T: the spec's PRV convention for a rotation
+ * by theta about the unit axis s (S0 components), transposed; c = cos theta, sn = sin theta */
+static inline void axis_rotation(const double s[3], double c, double sn, double Q[9])
+{
+    const double v = 1.0 - c;
+    const double vs0 = v * s[0], vs1 = v * s[1], vs2 = v * s[2];
+    const double ss0 = sn * s[0], ss1 = sn * s[1], ss2 = sn * s[2];
+    Q[0] = c + vs0 * s[0]; Q[1] = vs0 * s[1] - ss2; Q[2] = vs0 * s[2] + ss1;
+    Q[3] = vs1 * s[0] + ss2; Q[4] = c + vs1 * s[1]; Q[5] = vs1 * s[2] - ss0;
+    Q[6] = vs2 * s[0] - ss1; Q[7] = vs2 * s[1] + ss0; Q[8] = c + vs2 * s[2];
+}
+
+/* 1 if E is the identity (then [B S0] = [B P] needs no product; [S0 P] usually is) */
+static inline int is_identity3(const double E[9])
+{
+    return E[1] == 0.0 && E[2] == 0.0 && E[3] == 0.0 && E[5] == 0.0 && E[6] == 0.0 && E[7] == 0.0
+           && E[0] == 1.0 && E[4] == 1.0 && E[8] == 1.0;
 }
 
 static void kinematics(const kc_model *m, double *ws, const double omega_BN_B[3],
                        const double *theta, const double *theta_dot)
 {
     const double *w = omega_BN_B;
+    double *cth = KC_TRIG(ws), *sth = cth + N_TOTAL;
     memcpy(ws + KC_HUB_OMEGA, w, 3 * sizeof(double));
+    sincos_all(theta, N_TOTAL, cth, sth);
     for (int c = 0; c < N_CHAINS; ++c) {
         /* the parent of body 1 is the hub: frame B, hinge "point" B, at rest in B */
         double dcm_BP[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
@@ -185,18 +231,23 @@ static void kinematics(const kc_model *m, double *ws, const double omega_BN_B[3]
         for (int i = CHAIN_OFFSET(c); i < CHAIN_OFFSET(c + 1); ++i) {
             double *b = KC_BODY(ws, i);
             double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *r_Sc = b + KC_BODY_R_SC;
-            double *dcm_BS = b + KC_BODY_DCM_BS, *I = b + KC_BODY_I_SC;
-            double *omega_SB = b + KC_BODY_OMEGA_SB, *omega_SN = b + KC_BODY_OMEGA_SN;
+            double *I = b + KC_BODY_I_SC, *omega_SN = b + KC_BODY_OMEGA_SN;
             double *rp_Sc = b + KC_BODY_RPRIME_SC, *acc = b + KC_BODY_ACC_BIAS, *alpha = b + KC_BODY_ALPHA_BIAS;
-            double r_SP_B[3], rho[3], dcm_BS0[9], tmp[9], s_thd[3];
+            double r_SP_B[3], rho[3], dcm_BS0[9], dcm_BS[9], Q[9], tmp[9], s_thd[3], omega_SB[3];
             double rp_S[3], rpp_S[3], alpha_SB[3], rpp_Sc[3];
+            const double *X = dcm_BP;
 
             /* Eq. 17: hinge i is fixed in its parent */
             mv3(dcm_BP, R_SP_P(i), r_SP_B);
             for (int k = 0; k < 3; ++k) r_S[k] = r_P[k] + r_SP_B[k];
-            /* [B S_i] = [B P][S_i0 P]^T [S_i S_i0]^T */
-            mmt3(dcm_BP, DCM_S0P(i), dcm_BS0);
-            rotate_about_axis(dcm_BS0, S_HAT_S(i), theta[i], dcm_BS, s);
+            /* [B S_i] = [B P][S_i0 P]^T [S_i0 S_i]; s in B components is [B S_i0] s, as [S_i0 S_i] s = s */
+            if (!is_identity3(DCM_S0P(i))) {
+                mmt3(dcm_BP, DCM_S0P(i), dcm_BS0);
+                X = dcm_BS0;
+            }
+            axis_rotation(S_HAT_S(i), cth[i], sth[i], Q);
+            mm3(X, Q, dcm_BS);
+            mv3(X, S_HAT_S(i), s);
             mv3(dcm_BS, R_SCS_S(i), rho);                       /* r_{Sc_i/S_i} */
             for (int k = 0; k < 3; ++k) r_Sc[k] = r_S[k] + rho[k];
             mm3(dcm_BS, I_SC_S(i), tmp);
@@ -585,7 +636,7 @@ static void cholesky_solve(const double *U, int n, double *X, size_t ld)
 /* chain c's n x n block (then 9 n of scratch) after the bodies and the chains before it */
 static double *chain_mass_matrix_ws(const kc_model *m, double *ws, int c)
 {
-    size_t off = KC_HUB_DOUBLES + (size_t)N_TOTAL * KC_BODY_DOUBLES;
+    size_t off = KC_HUB_DOUBLES + (size_t)N_TOTAL * (KC_BODY_DOUBLES + 2);
     for (int k = 0; k < c; ++k) {
         const size_t nk = (size_t)(CHAIN_OFFSET(k + 1) - CHAIN_OFFSET(k));
         off += nk * nk + 9 * nk;
@@ -793,7 +844,7 @@ static size_t workspace_doubles(const kc_model *m)
         const size_t n = (size_t)(CHAIN_OFFSET(c + 1) - CHAIN_OFFSET(c));
         n2 += n * n + 9 * n;   /* M_theta and the gathered hinge vectors of chain_mass_matrix */
     }
-    return KC_HUB_DOUBLES + (size_t)N_TOTAL * KC_BODY_DOUBLES + n2;
+    return KC_HUB_DOUBLES + (size_t)N_TOTAL * (KC_BODY_DOUBLES + 2) + n2;
 }
 
 static void effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star)
