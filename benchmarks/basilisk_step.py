@@ -17,8 +17,14 @@ is checked against ``basilisk_model`` on a short run, so the baseline
 integrates the model it claims to; after, the two trajectory files are
 compared (<= 1e-9), so both processes did the same work.
 
-Rows are merged into ``benchmarks/results.json`` (``{"cpu": ..., "rows": [...]}``),
-replacing earlier rows of the same benchmark, impl and n: impl ``basilisk-run``
+Each per-step figure is taken in a fresh interpreter of its own (this module
+with ``--worker basilisk`` or ``--worker kanechain``), so neither library runs
+after the other's compiled code has left the vector state dirty or the caches
+full of its data; the kanechain worker does not import Basilisk.
+
+Rows are merged into this CPU's entry of ``benchmarks/results.json``
+(benchmarks/results_io.py), replacing earlier rows of the same benchmark,
+impl and n: impl ``basilisk-run``
 and ``kanechain-run``; per-step rows carry ``ns_per_step``, whole-process rows
 ``wall_s``.
 """
@@ -26,6 +32,7 @@ and ``kanechain-run``; per-step rows carry ``ns_per_step``, whole-process rows
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import statistics
 import subprocess
@@ -41,6 +48,7 @@ from tests.support.panel import HUB_OMEGA, panel_model, panel_scenario_toml
 from .results_io import RESULTS, merge_rows
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
 CHUNKS = 10
 
 
@@ -119,6 +127,17 @@ def check_script_matches_model(python: str, folder: Path) -> float:
                for k in ("r_BN_N", "v_BN_N", "sigma_BN", "omega_BN_B", "theta", "theta_dot"))
 
 
+WORKERS = {"basilisk": basilisk_ns_per_step, "kanechain": kanechain_ns_per_step}
+
+
+def ns_per_step_in_own_process(peer: str, n: int, dt: float, duration: float, repeats: int) -> list[float]:
+    """``WORKERS[peer]`` run by a fresh interpreter (``--worker``): its samples."""
+    cmd = [sys.executable, "-m", "benchmarks.basilisk_step", "--worker", peer, "--sizes", str(n),
+           "--dt", repr(dt), "--duration", repr(duration), "--repeats", str(repeats)]
+    out = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    return json.loads(out.splitlines()[-1])
+
+
 def wall_times(cmd: list[str], repeats: int) -> list[float]:
     out = []
     for _ in range(repeats):
@@ -137,23 +156,29 @@ def main(argv=None) -> int:
     ap.add_argument("--process-repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="1 s per size, one process run: checks the script works")
     ap.add_argument("--no-write", action="store_true", help="print, do not touch results.json")
+    ap.add_argument("--dt", type=float, default=0.01, help="RK4 step of the per-step figures")
+    ap.add_argument("--worker", choices=sorted(WORKERS),
+                    help="time one peer per step at the one size given, print its samples as JSON")
     args = ap.parse_args(argv)
+    dt = args.dt
+    if args.worker:
+        print(json.dumps(WORKERS[args.worker](args.sizes[0], dt, args.duration, args.repeats)))
+        return 0
     if args.quick:
         args.duration, args.process_duration, args.process_repeats = 1.0, 1.0, 1
-    dt = 0.01
     import Basilisk
     bsk_version = getattr(Basilisk, "__version__", "2.12.1")
     rows = []
 
     for n in args.sizes:
-        s = basilisk_ns_per_step(n, dt, args.duration, args.repeats)
+        s = ns_per_step_in_own_process("basilisk", n, dt, args.duration, args.repeats)
         med = statistics.median(s)
         print(f"basilisk-run   n = {n:3d}: {med / 1e3:10.2f} us per RK4 step "
               f"(median of {len(s)}, min {min(s) / 1e3:.2f})")
         row = dict(benchmark="rk4-step", impl="basilisk-run", n=n, ns_per_step=med,
                    samples=len(s), dt=dt, duration=args.duration, basilisk=bsk_version)
         rows.append(row)
-        k = kanechain_ns_per_step(n, dt, args.duration, args.repeats)
+        k = ns_per_step_in_own_process("kanechain", n, dt, args.duration, args.repeats)
         kmed = statistics.median(k)
         rows.append(dict(benchmark="rk4-step", impl="kanechain-run", n=n, ns_per_step=kmed,
                          samples=len(k), dt=dt, duration=args.duration,

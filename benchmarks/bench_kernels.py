@@ -3,24 +3,35 @@ computing rddot_BN_B, omegadot_BN_B and every theta_ddot) of the chain of
 ``tests/support/kernel_chain.py`` for N = 1, 2, 4, ..., 64, all measured in one
 run, with a check that every implementation computes the same numbers.
 
-    python -m benchmarks.bench_kernels            # the figures (a few minutes)
-    python -m benchmarks.bench_kernels --quick    # seconds: checks everything works
+    python -m benchmarks.bench_kernels            # the figures (minutes; the first
+                                                  # header-only Pinocchio build takes 5-10)
+    python -m benchmarks.bench_kernels --quick    # short samples: checks everything works
+
+Every implementation is timed in a process of its own: each C/C++ timing
+program runs alone, and the Python-level timings run in fresh interpreters
+(benchmarks/python_timing.py), kanechain's with no other peer's compiled
+extension loaded, so that no library runs after another has left the vector
+state dirty or the caches warm with its own data.  This driver only builds,
+writes the inputs and compares.  All C and C++ code is compiled with the one
+flag list of kanechain.templates.build (C_FLAGS), the extension's.
 
 Implementations (``impl`` in results.json, benchmark ``kernel-eval``):
 
-- ``pinocchio-aba``: Pinocchio 4.1's C++ ``aba`` (free-flyer root, LOCAL
-  convention, external force on the root) compiled here header-only with
-  -O3 -march=native, timed in C++ (benchmarks/cpp/pinocchio_aba_bench.cpp);
-  the baseline of every ratio;
-- ``pinocchio-aba-wheel``: the same program calling the ``aba`` compiled into
-  the wheel's libpinocchio_default (built for a generic x86-64, so this
-  program is too: Eigen's ABI depends on the vector width);
-- ``pinocchio-aba-world``, ``pinocchio-aba-wheel-world``: both with aba's
-  WORLD convention (same ddq, other internal frames; faster on long chains
-  here), so the report can also compare with the fastest Pinocchio;
+- ``pinocchio-aba[-wheel][-world][-tau]``: Pinocchio 4.1's C++ ``aba``
+  (free-flyer root) timed in C++ (benchmarks/cpp/pinocchio_aba_bench.cpp),
+  eight variants: compiled here header-only with C_FLAGS, or ``-wheel``
+  calling the ``aba`` compiled into the wheel's libpinocchio_default (built for
+  a generic x86-64, so this program is too: Eigen's ABI depends on the vector
+  width); LOCAL convention, or ``-world`` (same ddq, other internal frames);
+  the force and torque at B as an external force on the root, or ``-tau`` as
+  the free flyer's joint torque with the ``aba`` that takes no external
+  forces.  Ratios are to the fastest of the eight at each N; ``pinocchio-aba``
+  is the reference of the agreement check;
 - ``kanechain-c-recursive``, ``kanechain-c-dense``: the generated C kernel
-  (generated/kanechain_kernel.c, -O3 -march=native) timed in a C loop
+  (generated/kanechain_kernel.c) timed in a C loop
   (benchmarks/cpp/kc_kernel_bench.c), solver 0 and 1;
+- ``kanechain-c-recursive-no-avx512``: the recursive kernel built with
+  ``-mno-avx512f`` added, on CPUs that have AVX-512: whether it helps;
 - ``kanechain-c-special-recursive``, ``kanechain-c-special-dense``: the
   kernels generated for this very model (generated/kanechain_special.h: its
   numbers and sizes compiled in), where ``make derive`` emits one for the N;
@@ -48,7 +59,7 @@ over each of rddot, omegadot and theta_ddot; more than 1e-10 fails the run.
 from __future__ import annotations
 
 import argparse
-import functools
+import json
 import os
 import re
 import subprocess
@@ -59,11 +70,10 @@ from pathlib import Path
 import numpy as np
 
 from kanechain.derivation.model import Model
-from kanechain.derivation.reference import accelerations
 from kanechain.templates.build import C_FLAGS, compiler
 
 from tests.support.kernel_chain import SIZES, chain_model, chain_state
-from .results_io import RESULTS, merge_rows
+from .results_io import RESULTS, cpu_flags, merge_rows
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -163,7 +173,7 @@ def special_table(names) -> str:
             f"const kc_special_entry kc_special_table[] = {{\n{rows}    {{0, 0, 0}}\n}};\n")
 
 
-def build_kernel(specials) -> Path:
+def build_kernel(specials, extra_flags=(), name="kc_kernel_bench") -> Path:
     """The C timing program with the general kernel and every specialized one."""
     gen = ROOT / "generated"
     BUILD.mkdir(parents=True, exist_ok=True)
@@ -176,9 +186,9 @@ def build_kernel(specials) -> Path:
             table.write_text(text)
         srcs += [table, *(gen / f"kc_{k}.c" for k in specials)]
         defines = ["-DKC_WITH_SPECIALS"]
-    out = BUILD / "kc_kernel_bench"
-    cmd = [*compiler(), *C_FLAGS, *defines, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o", str(out),
-           "-lm"]
+    out = BUILD / name
+    cmd = [*compiler(), *C_FLAGS, *extra_flags, *defines, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o",
+           str(out), "-lm"]
     headers = [gen / "kanechain_kernel.h", gen / "kanechain_kernel_body.h", CPP / "timing.h"]
     headers += sorted({gen / h for _, _, h in specials.values()})
     return _build(out, cmd, [*srcs, *headers])
@@ -223,28 +233,14 @@ def run_timer(cmd: list) -> dict:
 
 # ------------------------------------------------------------ python timing
 
-def time_python(fn, samples: int, min_sample_ns: float) -> dict:
-    """Same scheme as timing.h: calibrate the calls per sample, median."""
-    for _ in range(min(100, samples * 10)):
-        fn()
-    inner = 1
-    clock = time.perf_counter_ns
-    while True:
-        t0 = clock()
-        for _ in range(inner):
-            fn()
-        if clock() - t0 >= min_sample_ns or inner >= 1 << 24:
-            break
-        inner *= 2
-    per = []
-    for _ in range(samples):
-        t0 = clock()
-        for _ in range(inner):
-            fn()
-        per.append((clock() - t0) / inner)
-    per.sort()
-    return dict(median_ns=per[len(per) // 2], q1_ns=per[len(per) // 4],
-                q3_ns=per[(3 * len(per)) // 4], samples=samples, inner=inner)
+def run_python_peer(peer: str, n: int, args) -> dict:
+    """benchmarks/python_timing.py in a fresh interpreter: impl -> (timing, accelerations)."""
+    cmd = [sys.executable, "-m", "benchmarks.python_timing", peer, str(n), str(args.samples),
+           str(args.min_sample_us * 1e3)]
+    if peer == "reference":
+        cmd.append(str(args.numpy_budget_s))
+    out = json.loads(subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout)
+    return {impl: (r, tuple(np.array(a) for a in r.pop("acc"))) for impl, r in out.items()}
 
 
 # ----------------------------------------------------------------- agreement
@@ -266,13 +262,20 @@ def setup_info() -> dict:
     version = subprocess.run([*cc, "--version"], capture_output=True, text=True).stdout.splitlines()
     return {"compiler": version[0] if version else " ".join(cc), "flags": " ".join(C_FLAGS),
             "pinocchio": pinocchio.__version__, "python": sys.version.split()[0],
-            "numpy": np.__version__}
+            "numpy": np.__version__, "timing": "each implementation in a process of its own"}
 
 
-def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
-    from tests.support.pinocchio_model import (dump_text, kanechain_accelerations,
-                                  pinocchio_inputs, to_pinocchio)
-    import pinocchio as pin
+PIN_VARIANTS = [(lib, convention, forces) for lib in ("pin", "pin_wheel") for convention in ("local", "world")
+                for forces in ("fext", "tau")]
+
+
+def pin_impl(lib: str, convention: str, forces: str) -> str:
+    return ("pinocchio-aba" + ("-wheel" if lib == "pin_wheel" else "") + ("-world" if convention == "world" else "")
+            + ("-tau" if forces == "tau" else ""))
+
+
+def bench_size(n: int, exes: dict, args) -> list[dict]:
+    from tests.support.pinocchio_model import dump_text, kanechain_accelerations, pinocchio_inputs, to_pinocchio
 
     model, st = chain_model(n), chain_state(n)
     pm = to_pinocchio(model)
@@ -285,56 +288,24 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
     min_ns = args.min_sample_us * 1e3
     timed = {}  # impl -> (timing dict, accelerations)
 
-    for impl, exe in (("pinocchio-aba", exes["pin"]), ("pinocchio-aba-wheel", exes["pin_wheel"])):
-        for convention, suffix in (("local", ""), ("world", "-world")):
-            r = run_timer([exe, pin_file, args.samples, min_ns, convention])
-            timed[impl + suffix] = (r, kanechain_accelerations(r["ddq"], inputs.v))
-    kernels = [("kanechain-c-recursive", "0"), ("kanechain-c-dense", "1")]
-    kernels += [(impl, name) for name, (size, impl, _) in exes.get("specials", {}).items() if size == n]
-    for impl, solver in kernels:
-        if "kc" in exes:
-            r = run_timer([exes["kc"], kc_file, solver, args.samples, min_ns])
+    for lib, convention, forces in PIN_VARIANTS:
+        r = run_timer([exes[lib], pin_file, args.samples, min_ns, convention, forces])
+        timed[pin_impl(lib, convention, forces)] = (r, kanechain_accelerations(r["ddq"], inputs.v))
+    kernels = [("kc", "kanechain-c-recursive", "0"), ("kc", "kanechain-c-dense", "1")]
+    kernels += [("kc", impl, name) for name, (size, impl, _) in exes.get("specials", {}).items() if size == n]
+    if "kc_no_avx512" in exes:
+        kernels.append(("kc_no_avx512", "kanechain-c-recursive-no-avx512", "0"))
+    for exe, impl, solver in kernels:
+        if exe in exes:
+            r = run_timer([exes[exe], kc_file, solver, args.samples, min_ns])
             timed[impl] = (r, (r["rddot"], r["omegadot"], r["theta_ddot"]))
+    peers = ["kanechain", "pinocchio"] + (["reference"] if n <= args.numpy_max_n else [])
+    for peer in peers:
+        timed.update(run_python_peer(peer, n, args))
 
-    data = pm.createData()
-    fext = pin.StdVec_Force()
-    for f in inputs.fext:
-        fext.append(f)
-    aba = functools.partial(pin.aba, pm, data, inputs.q, inputs.v, inputs.tau, fext)
-    t = time_python(aba, args.samples, min_ns)
-    timed["pinocchio-python"] = (t, kanechain_accelerations(np.array(aba()), inputs.v))
-
-    # what the Python timing loop itself costs per call: the cheapest builtin
-    floor = time_python(int, args.samples, min_ns)["median_ns"]
-
-    if kernel_cls is not None:
-        for solver in ("recursive", "dense"):
-            k = kernel_cls(model, solver=solver)
-            outs = (np.empty(3), np.empty(3), np.empty(n))
-            call = functools.partial(k.accelerations, st["omega_BN_B"], st["theta"], st["theta_dot"],
-                                     st["u"], st["F_B"], st["L_B"], *outs)
-            t = time_python(call, args.samples, min_ns)
-            call()
-            timed[f"kanechain-python-{solver}"] = (t, tuple(o.copy() for o in outs))
-            if solver == "recursive" and hasattr(k, "bind"):
-                outs = (np.empty(3), np.empty(3), np.empty(n))
-                k.bind(st["omega_BN_B"], st["theta"], st["theta_dot"], st["u"], st["F_B"], st["L_B"],
-                       *outs)
-                t = time_python(k.evaluate, args.samples, min_ns)
-                k.evaluate()
-                timed["kanechain-python-evaluate"] = (t, tuple(o.copy() for o in outs))
-
-    if n <= args.numpy_max_n:
-        ref = functools.partial(accelerations, model, **st)
-        t0 = time.perf_counter()
-        acc = ref()
-        once = time.perf_counter() - t0
-        samples = int(max(3, min(args.samples, args.numpy_budget_s / max(once, 1e-9))))
-        t = time_python(ref, samples, 0.0)
-        timed["numpy-reference"] = (t, (acc.rddot_BN_B, acc.omegadot_BN_B, acc.theta_ddot))
-
-    base_ns = float(np.ravel(timed["pinocchio-aba"][0]["median_ns"])[0])
     base_acc = timed["pinocchio-aba"][1]
+    fastest = min(float(np.ravel(t["median_ns"])[0]) for impl, (t, _) in timed.items()
+                  if impl.startswith("pinocchio-aba"))
     rows, bad = [], []
     for impl, (t, acc) in timed.items():
         diff = rel_diff(acc, base_acc)
@@ -343,12 +314,12 @@ def bench_size(n: int, exes: dict, args, kernel_cls) -> list[dict]:
         med = float(np.ravel(t["median_ns"])[0])
         row = dict(benchmark=BENCHMARK, impl=impl, n=n, ns_per_eval=med,
                    q1_ns=float(np.ravel(t["q1_ns"])[0]), q3_ns=float(np.ravel(t["q3_ns"])[0]),
-                   samples=int(np.ravel(t["samples"])[0]), ratio_to_pinocchio_aba=med / base_ns,
+                   samples=int(np.ravel(t["samples"])[0]), ratio_to_fastest_pinocchio=med / fastest,
                    rel_diff_vs_pinocchio_aba=diff)
-        if "python" in impl:
-            row["python_loop_floor_ns"] = floor
+        if "python_loop_floor_ns" in t:
+            row["python_loop_floor_ns"] = t["python_loop_floor_ns"]
         rows.append(row)
-        print(f"N = {n:2d}  {impl:28s} {med:12.1f} ns  {med / base_ns:6.2f}x  diff {diff:.1e}", flush=True)
+        print(f"N = {n:2d}  {impl:32s} {med:12.1f} ns  {med / fastest:6.2f}x  diff {diff:.1e}", flush=True)
     if bad:
         raise RuntimeError(f"N = {n}: accelerations disagree with Pinocchio beyond {AGREE_TOL:g}: "
                            + "; ".join(bad))
@@ -370,20 +341,14 @@ def main(argv=None) -> int:
         args.samples, args.min_sample_us, args.numpy_max_n, args.numpy_budget_s = 5, 50.0, 16, 0.5
 
     exes = {"pin": build_pinocchio(wheel_lib=False), "pin_wheel": build_pinocchio(wheel_lib=True)}
-    if (ROOT / "generated" / "kanechain_kernel.c").exists():
-        exes["specials"] = special_kernels()
-        exes["kc"] = build_kernel(exes["specials"])
-    else:
-        print("generated/kanechain_kernel.c missing (run make derive): C kernel not timed")
-    try:
-        from kanechain.generated._kernels import Kernel
-    except ImportError as exc:
-        print(f"kanechain.generated._kernels not importable ({exc}): Python-level kernel not timed")
-        Kernel = None
+    exes["specials"] = special_kernels()
+    exes["kc"] = build_kernel(exes["specials"])
+    if "avx512f" in cpu_flags().split():
+        exes["kc_no_avx512"] = build_kernel({}, ["-mno-avx512f"], "kc_kernel_bench_no_avx512")
 
     rows = []
     for n in args.sizes:
-        rows += bench_size(n, exes, args, Kernel)
+        rows += bench_size(n, exes, args)
     if args.quick or args.no_write:
         print("(results.json not written)")
     else:

@@ -1,4 +1,5 @@
-"""benchmarks/results.md from benchmarks/results.json (every benchmark's rows).
+"""benchmarks/results.md from benchmarks/results.json: every CPU's figures,
+side by side, then each CPU's in full.
 
     python -m benchmarks.report
 """
@@ -13,18 +14,19 @@ from pathlib import Path
 from .results_io import HERE, RESULTS, load
 
 MD = HERE / "results.md"
-BASELINE = "pinocchio-aba"
+PINOCCHIO = "pinocchio-aba"       # every C++ aba variant's impl starts with this
 # column order of the kernel table; impls not listed follow in name order
 KERNEL_ORDER = ["kanechain-c-recursive", "kanechain-c-dense", "kanechain-c-special-recursive",
-                "kanechain-c-special-dense", "kanechain-c-sympy", "pinocchio-aba-world",
-                "pinocchio-aba-wheel", "pinocchio-aba-wheel-world",
+                "kanechain-c-special-dense", "kanechain-c-sympy", "kanechain-c-recursive-no-avx512",
                 "kanechain-python-recursive", "kanechain-python-dense", "kanechain-python-evaluate",
-                "pinocchio-python",
-                "numpy-reference"]
+                "pinocchio-python", "numpy-reference"]
+# the CPU flags that decide which vector code the compiler may emit
+SIMD_FLAGS = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512dq", "avx512vl", "avx512_fp16", "amx_tile")
 TARGETS = """\
-Targets of issue 3 (C-level timing, ratio to `pinocchio-aba` in the same run):
-recursive kernel <= 0.5x at every N (moonshot 0.3x); dense kernel <= 0.6x for
-N <= 16 and <= 1.5x at N = 64; Python call overhead <= 300 ns at N = 1."""
+Targets, against the fastest Pinocchio variant of the same N and run: the
+default recursive kernel <= 0.35x at every N (issue 9; issue 3 asked <= 0.5x
+of `pinocchio-aba`); dense kernel <= 0.6x for N <= 16 and <= 1.5x at N = 64;
+Python call overhead <= 300 ns at N = 1."""
 
 
 def _ns(x: float) -> str:
@@ -35,78 +37,82 @@ def _ns(x: float) -> str:
     return f"{x:.0f} ns"
 
 
-def kernel_section(rows: list[dict]) -> list[str]:
-    by = defaultdict(dict)
+def _title(m: dict) -> str:
+    return m["cpu"] + (f" ({m['label']})" if m.get("label") else "")
+
+
+def by_n(rows: list[dict]) -> dict:
+    out = defaultdict(dict)
     for r in rows:
-        by[r["n"]][r["impl"]] = r
-    impls = {r["impl"] for r in rows} - {BASELINE}
+        out[r["n"]][r["impl"]] = r
+    return out
+
+
+def fastest_pinocchio(row: dict) -> tuple[str, float] | None:
+    """The quickest of the C++ ``pinocchio-aba*`` variants timed at one N (frame convention,
+    external force or joint torque, header-only or the wheel's library)."""
+    pins = {i: r["ns_per_eval"] for i, r in row.items() if i.startswith(PINOCCHIO)}
+    if not pins:
+        return None
+    best = min(pins, key=pins.get)
+    return best, pins[best]
+
+
+def kernel_section(rows: list[dict]) -> list[str]:
+    by = by_n(rows)
+    impls = {r["impl"] for r in rows if not r["impl"].startswith(PINOCCHIO)}
     cols = [i for i in KERNEL_ORDER if i in impls] + sorted(impls - set(KERNEL_ORDER))
-    out = ["## Kernel: one full state-derivative evaluation", "",
+    out = ["### Kernel: one full state-derivative evaluation", "",
            "One chain of N flexible-panel subpanels on the paper's hub "
-           "(`tests/support/kernel_chain.py`), random state; median ns per evaluation, "
-           f"and in parentheses the ratio to `{BASELINE}` (Pinocchio's C++ `aba`, "
-           "header-only, -O3 -march=native) of the same run. "
-           "`benchmarks/bench_kernels.py` describes each implementation.", "",
-           "| N | " + " | ".join([BASELINE, *cols]) + " | max rel. diff vs Pinocchio |",
-           "|---:|" + "---:|" * (len(cols) + 2)]
+           "(`tests/support/kernel_chain.py`), random state; median ns per evaluation, and in "
+           "parentheses the ratio to the fastest Pinocchio C++ `aba` variant of the same N "
+           "(next table). `benchmarks/bench_kernels.py` describes each implementation.", "",
+           "| N | fastest Pinocchio | " + " | ".join(cols) + " | max rel. diff vs Pinocchio |",
+           "|---:|---|" + "---:|" * (len(cols) + 1)]
     for n in sorted(by):
-        row = by[n]
-        if BASELINE not in row:
+        best = fastest_pinocchio(by[n])
+        if best is None:
             continue
-        cells = [_ns(row[BASELINE]["ns_per_eval"])]
+        cells = [f"`{best[0]}` {_ns(best[1])}"]
         for c in cols:
-            r = row.get(c)
-            cells.append("" if r is None else
-                         f"{_ns(r['ns_per_eval'])} ({r['ns_per_eval'] / row[BASELINE]['ns_per_eval']:.2f}x)")
-        worst = max(r.get("rel_diff_vs_pinocchio_aba", 0.0) for r in row.values())
-        out.append(f"| {n} | " + " | ".join(cells) + f" | {worst:.1e} |")
-    c_cols = [c for c in cols if c.startswith("kanechain-c-")]  # the C-loop timings
-    out += ["", "Against the fastest Pinocchio variant of each N (whichever of the "
-            "`pinocchio-aba*` rows is quickest):", "",
-            "| N | fastest Pinocchio | " + " | ".join(c_cols) + " |",
-            "|---:|---|" + "---:|" * len(c_cols)]
-    for n in sorted(by):
-        pins = {i: r for i, r in by[n].items() if i.startswith("pinocchio-aba")}
-        if not pins:
-            continue
-        best = min(pins, key=lambda i: pins[i]["ns_per_eval"])
-        best_ns = pins[best]["ns_per_eval"]
-        cells = [f"`{best}` {_ns(best_ns)}"]
-        for c in c_cols:
             r = by[n].get(c)
-            cells.append("" if r is None else f"{r['ns_per_eval'] / best_ns:.2f}x")
+            cells.append("" if r is None else f"{_ns(r['ns_per_eval'])} ({r['ns_per_eval'] / best[1]:.2f}x)")
+        worst = max(r.get("rel_diff_vs_pinocchio_aba", 0.0) for r in by[n].values())
+        out.append(f"| {n} | " + " | ".join(cells) + f" | {worst:.1e} |")
+    pins = sorted({r["impl"] for r in rows if r["impl"].startswith(PINOCCHIO)})
+    out += ["", "Pinocchio's `aba` variants, each timed in its own process:", "",
+            "| N | " + " | ".join(pins) + " |", "|---:|" + "---:|" * len(pins)]
+    for n in sorted(by):
+        cells = [_ns(by[n][p]["ns_per_eval"]) if p in by[n] else "" for p in pins]
         out.append(f"| {n} | " + " | ".join(cells) + " |")
     out += ["", TARGETS, ""]
     out += target_lines(by)
     return out
 
 
-def target_lines(by) -> list[str]:
-    def ratio(n, impl):
-        r, b = by[n].get(impl), by[n].get(BASELINE)
-        return None if r is None or b is None else r["ns_per_eval"] / b["ns_per_eval"]
+def ratio_to_fastest(row: dict, impl: str) -> float | None:
+    best = fastest_pinocchio(row)
+    r = row.get(impl)
+    return None if best is None or r is None else r["ns_per_eval"] / best[1]
 
+
+def target_lines(by) -> list[str]:
     lines = []
     ns = sorted(by)
-    rec = [(n, ratio(n, "kanechain-c-recursive")) for n in ns]
-    rec = [(n, x) for n, x in rec if x is not None]
+    rec = [x for x in (ratio_to_fastest(by[n], "kanechain-c-recursive") for n in ns) if x is not None]
     if rec:
-        worst = max(x for _, x in rec)
-        lines.append(f"- recursive: worst ratio {worst:.2f}x "
-                     f"({'meets' if worst <= 0.5 else 'misses'} <= 0.5x)")
-    dense = [(n, ratio(n, "kanechain-c-dense")) for n in ns]
-    dense = [(n, x) for n, x in dense if x is not None]
-    if dense:
-        small = [x for n, x in dense if n <= 16]
-        big = [x for n, x in dense if n == 64]
-        if small:
-            lines.append(f"- dense, N <= 16: worst ratio {max(small):.2f}x "
-                         f"({'meets' if max(small) <= 0.6 else 'misses'} <= 0.6x)")
-        if big:
-            lines.append(f"- dense, N = 64: {big[0]:.2f}x ({'meets' if big[0] <= 1.5 else 'misses'} <= 1.5x)")
+        lines.append(f"- recursive: worst ratio {max(rec):.2f}x "
+                     f"({'meets' if max(rec) <= 0.35 else 'misses'} <= 0.35x)")
+    small = [x for n in ns if n <= 16 for x in [ratio_to_fastest(by[n], "kanechain-c-dense")] if x is not None]
+    big = [x for n in ns if n == 64 for x in [ratio_to_fastest(by[n], "kanechain-c-dense")] if x is not None]
+    if small:
+        lines.append(f"- dense, N <= 16: worst ratio {max(small):.2f}x "
+                     f"({'meets' if max(small) <= 0.6 else 'misses'} <= 0.6x)")
+    if big:
+        lines.append(f"- dense, N = 64: {big[0]:.2f}x ({'meets' if big[0] <= 1.5 else 'misses'} <= 1.5x)")
     for py, c in (("kanechain-python-recursive", "kanechain-c-recursive"),
                   ("kanechain-python-evaluate", "kanechain-c-recursive"),
-                  ("pinocchio-python", BASELINE)):
+                  ("pinocchio-python", PINOCCHIO)):
         if 1 in by and py in by[1] and c in by[1]:
             over = by[1][py]["ns_per_eval"] - by[1][c]["ns_per_eval"]
             tail = f" ({'meets' if over <= 300 else 'misses'} <= 300 ns)" if py.startswith("kanechain") else ""
@@ -119,7 +125,7 @@ def target_lines(by) -> list[str]:
 
 def generic_section(bench: str, rows: list[dict]) -> list[str]:
     keys = sorted({k for r in rows for k in r} - {"benchmark", "impl", "n"})
-    out = [f"## {bench}", "", "| impl | n | " + " | ".join(keys) + " |",
+    out = [f"### {bench}", "", "| impl | n | " + " | ".join(keys) + " |",
            "|---|---:|" + "---:|" * len(keys)]
     for r in sorted(rows, key=lambda r: (r.get("n", 0), r["impl"])):
         cells = []
@@ -130,22 +136,71 @@ def generic_section(bench: str, rows: list[dict]) -> list[str]:
     return out + [""]
 
 
-def render(results: Path = RESULTS) -> str:
-    data = load(results)
-    groups = defaultdict(list)
-    for r in data["rows"]:
-        groups[r.get("benchmark", "")].append(r)
-    out = ["# kanechain benchmarks", "",
-           "Written by `make bench` from `benchmarks/results.json`; all figures of one "
-           "benchmark come from the same run.", "", f"CPU: {data.get('cpu', 'unknown')}", ""]
-    setup = data.get("kernel_bench_setup")
+def side_by_side(machines: list[dict]) -> list[str]:
+    """Per N, the recursive and dense kernels against each CPU's fastest Pinocchio, and the
+    speed-ups over Basilisk."""
+    if not machines:
+        return []
+    heads = [_title(m) for m in machines]
+    kernel = [by_n([r for r in m["rows"] if r.get("benchmark") == "kernel-eval"]) for m in machines]
+    out = ["## Side by side", "",
+           "Kernel time over the fastest Pinocchio `aba` variant of the same CPU and run "
+           "(recursive / dense):", "",
+           "| N | " + " | ".join(heads) + " |", "|---:|" + "---:|" * len(heads)]
+    for n in sorted({n for k in kernel for n in k}):
+        cells = []
+        for k in kernel:
+            rec, den = (ratio_to_fastest(k.get(n, {}), i) for i in ("kanechain-c-recursive", "kanechain-c-dense"))
+            cells.append("" if rec is None else f"{rec:.2f}x" + ("" if den is None else f" / {den:.2f}x"))
+        out.append(f"| {n} | " + " | ".join(cells) + " |")
+    speed = []
+    for bench, what in (("rk4-step", "RK4 step"), ("whole-process", "whole process")):
+        for m in machines:
+            for r in m["rows"]:
+                if r.get("benchmark") == bench and "speedup_vs_basilisk" in r:
+                    speed.append((what, r["n"], _title(m), r["speedup_vs_basilisk"]))
+    if speed:
+        keys = sorted({(w, n) for w, n, _, _ in speed}, key=lambda k: (k[0] != "RK4 step", k[1]))
+        got = {(w, n, h): x for w, n, h, x in speed}
+        out += ["", "kanechain's speed-up over Basilisk (same model, same integrator and step):", "",
+                "| figure | n | " + " | ".join(heads) + " |", "|---|---:|" + "---:|" * len(heads)]
+        for w, n in keys:
+            cells = [f"{got[(w, n, h)]:.1f}x" if (w, n, h) in got else "" for h in heads]
+            out.append(f"| {w} | {n} | " + " | ".join(cells) + " |")
+    return out + [""]
+
+
+def machine_section(m: dict) -> list[str]:
+    out = [f"## {_title(m)}", ""]
+    if m.get("note"):
+        out += [m["note"], ""]
+    flags = set(m.get("cpu_flags", "").split())
+    if flags:
+        out += ["CPU vector features: " + (" ".join(f for f in SIMD_FLAGS if f in flags) or "none of "
+                                           + ", ".join(SIMD_FLAGS)) + " (all flags in results.json)", ""]
+    setup = m.get("kernel_bench_setup")
     if setup:
         out += ["Kernel benchmark set-up: " + ", ".join(f"{k} {v}" for k, v in setup.items()), ""]
+    groups = defaultdict(list)
+    for r in m["rows"]:
+        groups[r.get("benchmark", "")].append(r)
     if "kernel-eval" in groups:
         out += kernel_section(groups.pop("kernel-eval"))
         out.append("")
     for bench in sorted(groups):
         out += generic_section(bench or "(unnamed)", groups[bench])
+    return out
+
+
+def render(results: Path = RESULTS) -> str:
+    data = load(results)
+    out = ["# kanechain benchmarks", "",
+           "Written by `make bench` from `benchmarks/results.json`, one section per CPU; all "
+           "figures of one benchmark on one CPU come from the same run, each implementation "
+           "timed in its own process.", ""]
+    out += side_by_side(data["machines"])
+    for m in data["machines"]:
+        out += machine_section(m)
     return "\n".join(out).rstrip() + "\n"
 
 

@@ -1,49 +1,76 @@
-"""benchmarks/results.json: ``{"cpu": ..., "rows": [...]}``, written by
-several benchmark scripts of one ``make bench`` run.  Each script merges its
-rows, replacing only earlier rows of the same (benchmark, impl, n, workers), so no
-script clobbers another's."""
+"""benchmarks/results.json: the figures of every CPU the benchmarks ran on,
+side by side.
+
+    {"machines": [{"cpu": ..., "cpu_flags": ..., "label": ..., <set-up keys>,
+                   "rows": [...]}, ...]}
+
+Several scripts of one ``make bench`` run merge their rows into the entry of
+the CPU they run on (by its model name), replacing only earlier rows of the
+same (benchmark, impl, n, workers) there, so no script clobbers another's and no CPU's
+figures replace another's.  ``label`` (short, e.g. "previous figures") and ``note`` say what an entry's
+figures are when they are not this code's: an entry with a label is never
+merged into.
+"""
 
 from __future__ import annotations
 
 import json
-import os
 import platform
-import tempfile
 from pathlib import Path
+
+from kanechain.atomic import atomic_path
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results.json"
 
 
-def cpu_model() -> str:
+def _cpuinfo(key: str) -> str | None:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
+            if line.split(":", 1)[0].strip() == key:
                 return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor() or platform.machine()
+    return None
+
+
+def cpu_model() -> str:
+    return _cpuinfo("model name") or platform.processor() or platform.machine()
+
+
+def cpu_flags() -> str:
+    """The CPU's feature flags as /proc/cpuinfo lists them (empty where there is none)."""
+    return _cpuinfo("flags") or ""
 
 
 def load(path: Path = RESULTS) -> dict:
     if not path.exists():
-        return {"cpu": cpu_model(), "rows": []}
+        return {"machines": []}
     data = json.loads(path.read_text())
-    data.setdefault("rows", [])
+    data.setdefault("machines", [])
     return data
 
 
+def this_machine(data: dict) -> dict:
+    """The entry of the CPU this process runs on, created if it is new."""
+    cpu = cpu_model()
+    for m in data["machines"]:
+        if m.get("cpu") == cpu and not m.get("label"):
+            return m
+    m = {"cpu": cpu, "cpu_flags": cpu_flags(), "rows": []}
+    data["machines"].insert(0, m)
+    return m
+
+
 def merge_rows(rows: list[dict], path: Path = RESULTS, **extra) -> None:
-    """Replace rows with the same (benchmark, impl, n, workers); keep everyone else's.
-    ``extra`` top-level keys (e.g. a run's agreement summary) are set too."""
+    """Into this CPU's entry: replace rows with the same (benchmark, impl, n, workers), keep the rest.
+    ``extra`` keys (e.g. a script's set-up) are set on the entry too."""
     data = load(path)
+    m = this_machine(data)
     key = lambda r: (r.get("benchmark"), r.get("impl"), r.get("n"), r.get("workers"))
     new = {key(r) for r in rows}
-    data["rows"] = [r for r in data["rows"] if key(r) not in new] + rows
-    data["cpu"] = cpu_model()
-    data.update(extra)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".json")
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, path)
+    m["rows"] = [r for r in m["rows"] if key(r) not in new] + rows
+    m["cpu_flags"] = cpu_flags()
+    m.update(extra)
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(json.dumps(data, indent=1) + "\n")

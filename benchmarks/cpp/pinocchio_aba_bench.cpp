@@ -10,8 +10,12 @@
 //    Eigen::Ref arguments, so the instantiation compiled into the wheel's
 //    libpinocchio_default is what runs (Pinocchio as shipped).
 //
-// usage: pinocchio_aba_bench MODEL.txt SAMPLES MIN_SAMPLE_NS [local|world]
-//   the convention of aba's internal frames (default local); ddq is the same
+// usage: pinocchio_aba_bench MODEL.txt SAMPLES MIN_SAMPLE_NS [local|world] [fext|tau]
+//   local|world: the convention of aba's internal frames (default local);
+//   fext|tau: the force and torque at B as aba's external force on the root
+//   joint (default), or as the free flyer's joint torque tau[0:6] (the same
+//   generalized force, LOCAL frame: linear, angular), calling the aba without
+//   external forces.  ddq is the same in all four.
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -120,6 +124,7 @@ struct Context
   const Problem * p;
   pin::Data * data;
   pin::Convention convention;
+  bool with_fext;
 };
 
 static void eval(void * ctx_)
@@ -129,33 +134,53 @@ static void eval(void * ctx_)
 #ifdef PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION
   using Ref = Eigen::Ref<const Eigen::VectorXd>;
   const Ref q(p.q), v(p.v), tau(p.tau);
-  pin::aba<double, 0, pin::JointCollectionDefaultTpl, Ref, Ref, Ref, pin::Force,
-           std::allocator<pin::Force>>(p.model, *ctx->data, q, v, tau, p.fext,
-                                       ctx->convention);
+  if (ctx->with_fext)
+    pin::aba<double, 0, pin::JointCollectionDefaultTpl, Ref, Ref, Ref, pin::Force,
+             std::allocator<pin::Force>>(p.model, *ctx->data, q, v, tau, p.fext,
+                                         ctx->convention);
+  else
+    pin::aba<double, 0, pin::JointCollectionDefaultTpl, Ref, Ref, Ref>(p.model, *ctx->data, q, v, tau,
+                                                                       ctx->convention);
 #else
-  pin::aba(p.model, *ctx->data, p.q, p.v, p.tau, p.fext, ctx->convention);
+  if (ctx->with_fext)
+    pin::aba(p.model, *ctx->data, p.q, p.v, p.tau, p.fext, ctx->convention);
+  else
+    pin::aba(p.model, *ctx->data, p.q, p.v, p.tau, ctx->convention);
 #endif
 }
 
 int main(int argc, char ** argv)
 {
-  if (argc != 4 && argc != 5)
+  if (argc < 4 || argc > 6)
   {
-    std::fprintf(stderr, "usage: %s MODEL.txt SAMPLES MIN_SAMPLE_NS [local|world]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s MODEL.txt SAMPLES MIN_SAMPLE_NS [local|world] [fext|tau]\n", argv[0]);
     return 2;
   }
-  const std::string convention = argc == 5 ? argv[4] : "local";
+  const std::string convention = argc >= 5 ? argv[4] : "local";
+  const std::string forces = argc >= 6 ? argv[5] : "fext";
   if (convention != "local" && convention != "world")
   {
     std::fprintf(stderr, "convention must be local or world, not %s\n", convention.c_str());
     return 2;
   }
+  if (forces != "fext" && forces != "tau")
+  {
+    std::fprintf(stderr, "forces must be fext or tau, not %s\n", forces.c_str());
+    return 2;
+  }
   try
   {
-    const Problem p = read_problem(argv[1]);
+    Problem p = read_problem(argv[1]);
+    if (forces == "tau")
+    {
+      // the root's external force, in its LOCAL frame, is the free flyer's generalized force
+      p.tau.head<3>() = p.fext[1].linear();
+      p.tau.segment<3>(3) = p.fext[1].angular();
+    }
     pin::Data data(p.model);
     Context ctx{&p, &data,
-                convention == "world" ? pin::Convention::WORLD : pin::Convention::LOCAL};
+                convention == "world" ? pin::Convention::WORLD : pin::Convention::LOCAL,
+                forces == "fext"};
     const kc_timing t = kc_time(eval, &ctx, std::atoi(argv[2]), std::atof(argv[3]));
     eval(&ctx);
     std::printf("median_ns %.6g\nmin_ns %.6g\nq1_ns %.6g\nq3_ns %.6g\ninner %ld\nsamples %d\n",
