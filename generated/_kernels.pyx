@@ -107,6 +107,13 @@ cdef class Kernel:
     cdef list _objs
 
     def __init__(self, model, solver="recursive"):
+        """``solver``: "recursive" (the default: one articulated-body sweep per chain, O(N)) or
+        "dense" (Eqs. 48-57 as written: composite-body M_theta, one Cholesky factorization, the
+        hub's system from Eqs. 52-57).  Use "recursive" for long chains: the dense solve's error
+        grows with cond(M_theta) and with the cancellation in assembling the hub's 6x6 system;
+        on the 64-subpanel benchmark chain it is 1.5e-11 relative straight (cond(M_theta) =
+        2.5e7) and 2.5e-10 at random angles of +-1 rad (cond 5.3e6), against 1.1e-14 for the
+        recursive solve (tests/test_kernel_highprec.py)."""
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {sorted(SOLVERS)}, got {solver!r}")
         bodies = [b for ch in model.chains for b in ch.bodies]

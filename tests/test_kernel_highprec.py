@@ -11,12 +11,15 @@ carry different units (m/s^2, rad/s^2) and sizes, and one max over the
 stacked vector would let the largest block hide the error of the others.
 
 Targets (issue 3): <= 1e-12 for both solvers at random general models with
-N <= 16 per chain; on the straight 64-subpanel benchmark chain (angles zero or
-small, where cond(M_theta) is ~2.5e7) <= 1e-11 for the recursive (default)
-solve and <= 1e-9 for the dense Cholesky one.  Measured when written:
-general models <= 5.1e-15 (recursive) and <= 3.2e-14 (dense); straight chain
-<= 1.6e-14 (recursive) and <= 4.7e-11 (dense); the NumPy reference itself is
-off by up to 8.4e-11 there.
+N <= 16 per chain; on the 64-subpanel benchmark chain (angles zero or small,
+where cond(M_theta) is ~2.5e7, or random within +-1 rad, cond 5.3e6) <= 1e-11
+for the recursive (default) solve and <= 1e-9 for the dense Cholesky one.
+Measured (issue 9): general models <= 5.1e-15 (recursive) and <= 3.2e-14
+(dense); the 64-chain <= 1.1e-14 (recursive), and 1.5e-11 straight, 2.5e-10
+at random angles (dense): the dense solve's accuracy limit, from cond(M_theta)
+and the cancellation in assembling the hub's 6x6 system (Eqs. 52-57) from
+the rigid totals and the effector solutions; the Kernel and integrate say so.
+The NumPy reference itself is off by up to 8.4e-11 there.
 
 highprec itself is checked against the NumPy reference (an independent
 formulation: BSM recursion, effector solves, Schur complement) so a wrong
@@ -53,7 +56,8 @@ GENERAL = {
     "2-7-1-6": ((2, 7, 1, 6), ((1, 3), (3, 0))),
 }
 STRAIGHT_N = 64
-STRAIGHT = {"zero-angles": (0, 0.0), "small-angles": (1, 0.05)}  # (seed, max |theta|)
+# (seed, max |theta|): straight, nearly so, and bent like the benchmark's random state
+STRAIGHT = {"zero-angles": (0, 0.0), "small-angles": (1, 0.05), "random-angles": (2, 1.0)}
 
 GENERAL_TOL = 1e-12
 STRAIGHT_TOL = {"recursive": 1e-11, "dense": 1e-9}

@@ -92,7 +92,9 @@ def gravity_layout() -> tuple:
 
 
 def build(scenario: Scenario, solver: str = "recursive"):
-    """The compiled loop's Simulator for this scenario (not yet started)."""
+    """The compiled loop's Simulator for this scenario (not yet started).  ``solver`` is the
+    kernel's (``Kernel``): keep the default "recursive" for long chains, where "dense" is
+    less accurate (2.5e-10 relative at N = 64 on the benchmark chain against 1.1e-14)."""
     sim = scenario.simulation
     bodies = scenario.bodies()
     seg_start, seg_t0, seg_coef = pack(scenario.reference_segments())
@@ -130,7 +132,9 @@ def run(scenario: Scenario, progress=None, solver: str = "recursive", fsw=None,
     """Integrate the scenario.  ``progress(t, steps, elapsed)`` is called
     between chunks of about 0.1 s of computing when given.  ``fsw(t, state)``
     is a flight-software callback called every ``period`` seconds from t = 0
-    (``simulation.fsw``); its commands are held until the next call."""
+    (``simulation.fsw``); its commands are held until the next call.
+    ``solver``: as for ``build`` (the dense solve is less accurate on long
+    chains)."""
     sm = build(scenario, solver)
     x0 = initial_state(scenario, sm.mass_props)
     rc = sm.start(x0)
