@@ -53,8 +53,15 @@ def _acc(rddot, omegadot, theta_ddot) -> list:
     return [np.asarray(x, float).tolist() for x in (rddot, omegadot, theta_ddot)]
 
 
+PEERS = ("pinocchio", "Basilisk", "eigenpy")
+
+
 def kanechain(n: int, samples: int, min_ns: float) -> dict:
     from kanechain.generated._kernels import Kernel
+
+    loaded = sorted(m for m in sys.modules if m.split(".")[0] in PEERS)
+    if loaded:
+        raise RuntimeError(f"another peer's extension is loaded in the kanechain timing process: {loaded}")
 
     model, st = chain_model(n), chain_state(n)
     out = {}
