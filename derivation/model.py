@@ -272,6 +272,7 @@ class Body:
     dcm_S0P: np.ndarray = field(default_factory=lambda: np.eye(3))
     hinge: Hinge = Hinge()
     where: str = "body"
+    label: str = ""   # the DOF's name in its component's terms when ``where`` is not one (rw1.spin)
 
     def __post_init__(self):
         w = self.where
@@ -343,6 +344,21 @@ class Model:
     @property
     def dof_names(self) -> tuple[str, ...]:
         return tuple(f"{c.name}.body[{i + 1}]" for c in self.chains for i in range(c.n))
+
+    @property
+    def dof_labels(self) -> tuple[str, ...]:
+        """Each DOF in its component's own terms (``arm.link[2].axis[1]``,
+        ``rw1.spin``): the body's ``label``, else its ``where``; the
+        ``dof_names`` entry where that is not a name of its own inside the
+        chain (``where`` left at its default, the bare chain name, a repeat)."""
+        names = self.dof_names
+        out = []
+        for c in self.chains:
+            for b in c.bodies:
+                own = b.label or b.where
+                out.append(own if own.startswith(f"{c.name}.") else None)
+        return tuple(lbl if lbl is not None and out.count(lbl) == 1 else name
+                     for lbl, name in zip(out, names))
 
 
 @dataclass(frozen=True)

@@ -173,7 +173,7 @@ def _dcm(value, where: str) -> np.ndarray:
     return C
 
 
-def _wheel_body(wheel: Wheel, r_SP_P, dcm_S0P, where: str) -> Body:
+def _wheel_body(wheel: Wheel, r_SP_P, dcm_S0P, where: str, label: str = "") -> Body:
     """The wheel spins about the first axis of its frame (its dcm_S0P)."""
     J_s = _number(wheel.J_s, f"{where}.J_s", 0.0, strict=True)
     J_t = _number(wheel.J_t, f"{where}.J_t", 0.0)
@@ -182,14 +182,15 @@ def _wheel_body(wheel: Wheel, r_SP_P, dcm_S0P, where: str) -> Body:
     check_inertia(I_W, f"{where}.product_of_inertia", definite=False)
     return Body(mass=_number(wheel.mass, f"{where}.mass", 0.0), I_Sc_S=I_W,
                 r_ScS_S=(0.0, as_scalar(wheel.com_offset, f"{where}.com_offset"), 0.0),
-                r_SP_P=r_SP_P, s_hat_S=X_HAT, dcm_S0P=dcm_S0P, hinge=wheel, where=where)
+                r_SP_P=r_SP_P, s_hat_S=X_HAT, dcm_S0P=dcm_S0P, hinge=wheel, where=where,
+                label=label)
 
 
-def _panel_body(panel: Panel, r_SP_P, dcm_S0P, where: str) -> Body:
+def _panel_body(panel: Panel, r_SP_P, dcm_S0P, where: str, label: str = "") -> Body:
     return Body(mass=_number(panel.mass, f"{where}.mass", 0.0),
                 I_Sc_S=_inertia(panel.I_Sc_S, f"{where}.I_Sc_S"),
                 r_ScS_S=(-as_scalar(panel.d, f"{where}.d"), 0.0, 0.0), r_SP_P=r_SP_P,
-                s_hat_S=Y_HAT, dcm_S0P=dcm_S0P, hinge=panel, where=where)
+                s_hat_S=Y_HAT, dcm_S0P=dcm_S0P, hinge=panel, where=where, label=label)
 
 
 def _massless_body(s_hat_S, r_SP_P, dcm_S0P, hinge: Hinge, where: str) -> Body:
@@ -210,14 +211,15 @@ def reaction_wheel(name: str, *, wheel: Wheel, spin_axis_B, r_WB_B=ZERO3,
     w2 ``transverse_axis_B`` made normal to w1 (the direction of the static
     imbalance; any normal by default), w3 = w1 x w2."""
     dcm_WB = wheel_frame(spin_axis_B, transverse_axis_B, f"{name}.spin_axis_B")
-    return Chain(name, (_wheel_body(wheel, as_vector3(r_WB_B, f"{name}.r_WB_B"), dcm_WB, name),))
+    return Chain(name, (_wheel_body(wheel, as_vector3(r_WB_B, f"{name}.r_WB_B"), dcm_WB, name,
+                                    f"{name}.spin"),))
 
 
 def hinged_panel(name: str, *, panel: Panel, r_HB_B, dcm_HB=EYE3) -> Chain:
     """A rigid panel on one hinge at ``r_HB_B`` (B components), hinge frame
     ``dcm_HB = [H B]``: hinge axis h2, CoM a distance ``panel.d`` along -h1."""
     return Chain(name, (_panel_body(panel, as_vector3(r_HB_B, f"{name}.r_HB_B"),
-                                    _dcm(dcm_HB, f"{name}.dcm_HB"), name),))
+                                    _dcm(dcm_HB, f"{name}.dcm_HB"), name, f"{name}.hinge"),))
 
 
 def dual_hinged_panel(name: str, *, panels: Sequence[Panel], l1: float, r_H1B_B,

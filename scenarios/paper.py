@@ -149,10 +149,10 @@ def arm_figures(traj, scenario, folder: Path) -> list[Path]:
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
     for k in range(3):
         a.plot(t, traj.sigma_BN[:, k], label=f"$\\sigma_{{{k + 1}}}$")
-        b.plot(t, traj.omega_BN_B[:, k] * 1e3, label=f"$\\omega_{{{k + 1}}}$")
+        b.plot(t, np.degrees(traj.omega_BN_B[:, k]), label=f"$\\omega_{{{k + 1}}}$")
     a.set_ylabel("MRP $\\sigma_{B/N}$ [-]")
     a.set_title("(a) hub attitude", fontsize=10)
-    b.set_ylabel("$\\omega_{B/N}$, B frame [mrad/s]")
+    b.set_ylabel("$\\omega_{B/N}$, B frame [deg/s]")
     b.set_title("(b) hub angular velocity", fontsize=10)
     b.set_xlabel("time [min]")
     for ax in (a, b):
@@ -192,11 +192,11 @@ def panel_figures(traj, scenario, folder: Path, stem: str = "flexible_panel") ->
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
     for k in range(3):
         a.plot(t, traj.sigma_BR[:, k], label=f"$\\sigma_{{{k + 1}}}$")
-        b.plot(t, traj.omega_BN_B[:, k], label=f"$\\omega_{{{k + 1}}}$")
+        b.plot(t, np.degrees(traj.omega_BN_B[:, k]), label=f"$\\omega_{{{k + 1}}}$")
     a.set_ylabel("MRP $\\sigma_{B/R}$ [-]")
     a.set_title("(a) attitude error relative to the target $\\sigma_{R/N}$ = [0.3, 0.4, 0.5]",
                 fontsize=10)
-    b.set_ylabel("$\\omega_{B/R}$, B frame [rad/s]")
+    b.set_ylabel("$\\omega_{B/R}$, B frame [deg/s]")
     b.set_title("(b) angular velocity error (the target is inertial: $\\omega_{B/R} = \\omega_{B/N}$)",
                 fontsize=10)
     b.set_xlabel("time [min]")

@@ -3,6 +3,7 @@ what `run` imports; atomic writes."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -101,8 +102,13 @@ def conservative(tmp_path) -> Path:
 def test_run_writes_every_spec_key(conservative, tmp_path, capsys):
     out = tmp_path / "traj.npz"
     assert main(["run", str(conservative), "-o", str(out)]) == 0
-    printed = capsys.readouterr().out
-    assert "steps/s" in printed and "wall time" in printed and "2000 steps" in printed
+    printed = capsys.readouterr().out.splitlines()
+    # one line before integrating, then the integration and whole-process times
+    assert printed[0] == ("kanechain run: two bodies, springs, gravity: 2 DOF, rk4, dt = 0.001 s, "
+                          "duration = 2 s, 2000 steps")
+    assert printed[1].startswith("kanechain run: 2000 steps, 21 rows to t = 2 s; integration ")
+    assert "steps/s" in printed[1] and "process total" in printed[1] and "(imports included)" in printed[1]
+    assert printed[2] == f"wrote {out}"
     with np.load(out, allow_pickle=False) as data:
         K = 21
         np.testing.assert_allclose(data["t"], np.arange(K) * 0.1, rtol=0, atol=1e-14)
@@ -111,6 +117,7 @@ def test_run_writes_every_spec_key(conservative, tmp_path, capsys):
             assert data[key].shape == want, key
             assert data[key].dtype == np.float64
         assert list(data["dof_names"]) == ["panel.body[1]", "panel.body[2]"]
+        assert list(data["dof_labels"]) == ["panel.body[1]", "panel.body[2]"]
         assert data["dof_names"].dtype.kind == "U"
         assert int(data["format"]) == 1 and str(data["name"]) == "two bodies, springs, gravity"
         assert data["nonconservative"].shape == (0,)
@@ -164,11 +171,17 @@ def test_verify_warns_when_not_conservative(tmp_path, capsys):
     assert "drift of E_rot is expected" in cap.err
     line = [r for r in cap.out.splitlines() if r.startswith("E_rot")][0]
     assert line.split()[-1] == "no"
-    # a drift above --tol on a quantity that should be constant fails
-    coarse = SPEC_STYLE.replace("c = 100.0\n", "").replace("k = 500.0", "k = 5000.0")  # omega dt ~ 1.2: stable, coarse
+    # a drift above the tolerance on a quantity that should be constant fails:
+    # undamped, omega dt ~ 0.4, RK4 loses ~4e-5 of the mode's energy per step
+    coarse = SPEC_STYLE.replace("c = 100.0\n", "")
     p.write_text(coarse)
     assert main(["verify", str(p), "--tol", "1e-14"]) == 1
-    assert "drift above --tol" in capsys.readouterr().err
+    assert "E_rot 6.2" in capsys.readouterr().err.split("drift above the tolerance: ")[1]
+    assert main(["verify", str(p)]) == 1      # the default tolerance is at most 1e-3
+    cap = capsys.readouterr()
+    assert "tolerance (the defaults of this run's integrator and step): E_orb " in cap.out
+    assert cap.err.splitlines()[-1].startswith("kanechain verify: drift above the tolerance: E_rot 6.2")
+    assert main(["verify", str(p), "--tol", "0.5"]) == 0
 
 
 def test_plot_writes_three_figures(conservative, tmp_path, capsys):
@@ -198,16 +211,29 @@ def test_console_script_is_installed():
     assert p.returncode == 0 and "run" in p.stdout and "verify" in p.stdout and "plot" in p.stdout
 
 
-def test_integration_failure_exits_1_and_writes_nothing(tmp_path, capsys):
+def test_divergence_exits_3_and_writes_nothing(tmp_path, capsys):
     p = tmp_path / "stiff.toml"
     p.write_text(SPEC_STYLE.replace("c = 100.0\n", "").replace("k = 500.0", "k = 1e9"))
     out = tmp_path / "o.npz"
-    assert main(["run", str(p), "-o", str(out)]) == 1
+    assert main(["run", str(p), "-o", str(out), "-q"]) == 3
     warning, err = capsys.readouterr().err.strip().splitlines()
     assert warning.startswith("kanechain: warning: dt = 0.2 s is coarse") and "RK4 is likely unstable" in warning
-    # the blow-up shows as a non-finite state or as the NaN that breaks a factorization
-    assert err.startswith("kanechain: at t = ") and ("NaN or infinite" in err or "could not be factored" in err)
+    # when, the cause from the fastest-mode estimate, and what showed it
+    assert re.fullmatch(r"kanechain: RK4 diverged at t = [0-9.]+ s: dt = 0.2 s exceeds the stability "
+                        r"limit 0.001\d+ s of the fastest mode \(.*\); nothing written", err), err
     assert sorted(q.name for q in tmp_path.iterdir()) == ["stiff.toml"]
+    # --keep-partial writes the rows up to the divergence, and still exits 3
+    assert main(["run", str(p), "-o", str(out), "-q", "--keep-partial"]) == 3
+    assert re.search(r"; kept \d+ rows? to t = [0-9.]+ s in ", capsys.readouterr().err)
+    kept = load_trajectory(out)
+    assert kept.t[0] == 0.0 and "RK4 diverged" in str(kept.extra["failure"])
+    # a run stopped by the watch keeps the row that showed the divergence
+    p.write_text(SPEC_STYLE.replace("c = 100.0\n", "").replace("k = 500.0", "k = 5000.0"))
+    assert main(["run", str(p), "-o", str(out), "-q", "--keep-partial"]) == 3
+    err = capsys.readouterr().err
+    assert "RK4 diverged at t = 1 s: dt = 0.2 s is within the stability limit" in err
+    assert "(E_rot, a constant of this motion, moved by 0.03" in err
+    assert load_trajectory(out).t.tolist() == [0.0, 1.0]
 
 
 def test_trajectory_write_is_atomic(conservative, tmp_path, monkeypatch):

@@ -20,12 +20,12 @@ from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model, ModelErro
 from kanechain.derivation.reference import accelerations, chain_kinematics, energy_momentum, tilde
 from kanechain.derivation.samples import random_inertia, random_rotation, random_unit
 
-BODY_PHYSICS = [f.name for f in dataclasses.fields(Body) if f.name != "where"]
+BODY_PHYSICS = [f.name for f in dataclasses.fields(Body) if f.name not in ("where", "label")]
 
 
 def assert_same_chain(built: Chain, hand: Chain) -> None:
-    """Identical physics, field by field and bit for bit (``where`` excepted:
-    it only names the table for error messages)."""
+    """Identical physics, field by field and bit for bit (``where`` and
+    ``label`` excepted: they only name the table and the DOF for messages)."""
     assert built.name == hand.name
     assert built.n == hand.n
     for i, (a, b) in enumerate(zip(built.bodies, hand.bodies)):

@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kanechain.derivation.model import Body, Chain, Hub, Model
+from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model
 from kanechain.scenario import Scenario, Simulation
 from kanechain.scenario.controller import MrpPD
 from kanechain.scenario.loader import SCHEMA
 from kanechain.scenario.tables import UNDECLARED, Keys
-from kanechain.simulation.integrate import run
+from kanechain.simulation.integrate import IntegrationError, run
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "docs" / "scenario-format.md"
@@ -154,6 +154,17 @@ def test_every_trajectory_key_is_documented(tmp_path):
             f"add a row | `{key}` | shape | unit | frame | meaning | to its section "
             f"'## Trajectory file (`.npz`)'")
         assert len(documented[key]) == 5 and all(documented[key]), documented[key]
+    # a diverged run kept with --keep-partial adds its one-line report
+    stiff = Body(mass=2.0, I_Sc_S=np.diag([0.3, 0.2, 0.3]), r_ScS_S=[0.1, 0.5, 0.0],
+                 r_SP_P=[0.0, 1.0, 0.0], s_hat_S=[1.0, 0.0, 0.0], hinge=Hinge(theta=0.1, k=1e6),
+                 where="arm.body[1]")
+    with pytest.raises(IntegrationError) as err:
+        run(Scenario(model=Model(Hub(100.0, np.diag([10.0, 11.0, 12.0])), [Chain("arm", [stiff])]),
+                     simulation=Simulation(duration=1.0, dt=0.1)))
+    err.value.partial.save(tmp_path / "partial.npz")
+    with np.load(tmp_path / "partial.npz") as data:
+        assert set(data.files) - written == {"failure"}
+        written |= set(data.files)
     stale = set(documented) - written
     assert not stale, f"docs/scenario-format.md documents trajectory keys no run writes: {sorted(stale)}"
 

@@ -260,8 +260,10 @@ def test_a_blow_up_is_an_integration_error():
     stiff = [b.with_hinge(k=1e9) for b in sc0.model.chains[0].bodies]
     sc = Scenario(model=Model(sc0.model.hub, [Chain("chain1", stiff)]),
                   simulation=sc0.simulation, hub_state=sc0.hub_state)
-    with pytest.raises(IntegrationError, match="NaN or infinite"):
+    with pytest.raises(IntegrationError, match=r"^RK4 diverged at t = 5 s: dt = 5 s exceeds the "
+                                                r"stability limit .* of the fastest mode \(") as err:
         run(sc)
+    assert err.value.partial.t.tolist() == [0.0, 5.0]   # the row that showed it, kept for --keep-partial
 
 
 def test_center_of_mass_translation_without_gravity():

@@ -259,7 +259,7 @@ def test_exit_status_2_from_the_command(tmp_path):
 
 def test_missing_file_is_bad_input(tmp_path, capsys):
     assert main(["run", str(tmp_path / "nope.toml"), "-o", str(tmp_path / "o.npz")]) == 2
-    assert "cannot read" in capsys.readouterr().err
+    assert capsys.readouterr().err == f"kanechain: scenario {tmp_path / 'nope.toml'}: no such file\n"
     assert list(tmp_path.iterdir()) == []
 
 

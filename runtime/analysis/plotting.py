@@ -1,7 +1,9 @@
-"""Figures of a trajectory (matplotlib, imported only by ``plot`` and
-``verify --plot``): hinge angles and rates (like the paper's Figs. 9, 12),
-hub attitude and rate (Figs. 10, 13), conservation (Fig. B1) and the motor
-torques commanded against applied (wheels with limits)."""
+"""Figures of a trajectory (matplotlib, imported only when one is drawn):
+hinge angles and rates, one row per effector (like the paper's Figs. 9,
+12), hub attitude, rates and controller torque (Figs. 10, 13),
+conservation (Fig. B1) and the motor torques commanded against applied
+(wheels with limits).  Units: angles deg, rates deg/s (wheel speeds also
+rpm), torques N m, time s; every line carries its DOF label."""
 
 from __future__ import annotations
 
@@ -77,42 +79,113 @@ def conservation_figure(traj: Trajectory, path, what: str = "conservation, chang
     return finish(fig, "\n".join(w for line in lines for w in textwrap.wrap(line, 110)), path)
 
 
+RPM_PER_DEG_S = 60.0 / 360.0
+
+
+def _is_spin(label: str) -> bool:
+    """A wheel's spin DOF (components name them ``rw1.spin``, ``cmg.wheel``):
+    its angle and rate dwarf every other hinge's, so it gets a row of its own."""
+    return label.endswith((".spin", ".wheel"))
+
+
+def hinge_groups(traj: Trajectory) -> list[tuple[str, list[int]]]:
+    """(title, DOF indices) of each row of the hinge figure: one per
+    effector, its wheel spins apart, in DOF order."""
+    out: dict[tuple[str, bool], list[int]] = {}
+    for i, (name, label) in enumerate(zip(traj.dof_names, traj.labels)):
+        chain = str(name).rsplit(".body[", 1)[0]
+        out.setdefault((chain, _is_spin(label)), []).append(i)
+    return [(f"{chain} wheel" if spin else chain, idx) for (chain, spin), idx in out.items()]
+
+
+def _has_reference(traj: Trajectory, i: int) -> bool:
+    """A commanded reference exists: a profile, a nonzero set point or a rate reference."""
+    if traj.theta_ref is None:
+        return False
+    return bool(np.any(traj.theta_ref[:, i] != 0.0) or np.any(traj.theta_dot_ref[:, i] != 0.0))
+
+
+def _short(label: str, chain: str) -> str:
+    return label[len(chain) + 1:] if label.startswith(chain + ".") else label
+
+
 def hinges_figure(traj: Trajectory, path) -> Path:
+    """One row per effector (wheel spins in their own row): angles [deg] on
+    the left, rates [deg/s, and rpm for wheels] on the right, each line
+    labelled with its DOF label, references dashed where they exist."""
     plt = pyplot()
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
-    for i, name in enumerate(traj.dof_names):
-        line, = a1.plot(traj.t, np.degrees(traj.theta[:, i]), label=str(name))
-        a2.plot(traj.t, np.degrees(traj.theta_dot[:, i]), color=line.get_color(), label=str(name))
-        if traj.theta_ref is not None and np.any(traj.theta_ref[:, i] != traj.theta_ref[0, i]):
-            a1.plot(traj.t, np.degrees(traj.theta_ref[:, i]), "--", color=line.get_color(), lw=0.8)
-            a2.plot(traj.t, np.degrees(traj.theta_dot_ref[:, i]), "--", color=line.get_color(), lw=0.8)
-    a1.set_ylabel("hinge angle theta [deg]")
-    a2.set_ylabel("hinge rate theta_dot [deg/s]")
-    a2.set_xlabel("time [s]")
-    for ax in (a1, a2):
+    groups = hinge_groups(traj)
+    rows = max(len(groups), 1)
+    fig, axes = plt.subplots(rows, 2, figsize=(12, 1.0 + 2.6 * rows), sharex=True, squeeze=False)
+    if not groups:
+        for ax in axes[0]:
+            ax.text(0.5, 0.5, "no hinge degrees of freedom", ha="center", va="center",
+                    transform=ax.transAxes)
+    for (title, idx), (a1, a2) in zip(groups, axes):
+        chain = title.split(":")[0]
+        refs = [i for i in idx if _has_reference(traj, i)]
+        for i in idx:
+            label = _short(traj.labels[i], chain)
+            line, = a1.plot(traj.t, np.degrees(traj.theta[:, i]), label=label)
+            a2.plot(traj.t, np.degrees(traj.theta_dot[:, i]), color=line.get_color(), label=label)
+        for i in refs:   # on top, in black, so a reference tracked exactly still shows
+            ref = dict(color="k", ls=(0, (4, 3)), lw=0.9, zorder=3)
+            a1.plot(traj.t, np.degrees(traj.theta_ref[:, i]), **ref,
+                    label="reference" if i == refs[0] else None)
+            a2.plot(traj.t, np.degrees(traj.theta_dot_ref[:, i]), **ref)
+        dashed = " (dashed: references)" if refs else ""
+        spin = title.endswith(" wheel")
+        a1.set_title(f"{title} angle{dashed}" if spin else f"{title}: angles{dashed}", fontsize=10)
+        a2.set_title(f"{title} speed{dashed}" if spin else f"{title}: rates{dashed}", fontsize=10)
+        a1.set_ylabel("angle [deg]")
+        a2.set_ylabel("rate [deg/s]")
+        if spin:
+            a2.secondary_yaxis("right", functions=(lambda x: x * RPM_PER_DEG_S,
+                                                   lambda x: x / RPM_PER_DEG_S)).set_ylabel("[rpm]")
+        ncol = 1 if len(idx) <= 6 else 2 if len(idx) <= 16 else 3
+        a1.legend(loc="best", fontsize=7 if len(idx) > 6 else 8, ncol=ncol)
+    for ax in axes.flat:
         ax.grid(True, alpha=0.3)
-    if traj.n_total:
-        a1.legend(loc="best", fontsize=8, ncol=2 if traj.n_total > 6 else 1)
-    ref = " (dashed: references)" if traj.theta_ref is not None else ""
-    return finish(fig, _title(traj, "hinge angles and rates" + ref), path)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    return finish(fig, _title(traj, "hinge angles and rates, one row per effector"), path)
+
+
+def _controller_torque(traj: Trajectory) -> bool:
+    return traj.L_ctrl_B is not None and (traj.sigma_BR is not None or bool(np.any(traj.L_ctrl_B)))
 
 
 def hub_figure(traj: Trajectory, path) -> Path:
+    """Hub attitude (MRPs; the attitude error under a controller), hub rates
+    [deg/s] and, with a controller, its torque [N m]: one panel each."""
     plt = pyplot()
     error = traj.sigma_BR is not None
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    torque = _controller_torque(traj)
+    n = 3 if torque else 2
+    fig, axes = plt.subplots(n, 1, figsize=(10, 1.0 + 2.7 * n), sharex=True)
     sig = traj.sigma_BR if error else traj.sigma_BN
     for i in range(3):
-        a1.plot(traj.t, sig[:, i], label=f"sigma_{i + 1}")
-        a2.plot(traj.t, traj.omega_BN_B[:, i], label=f"omega_{i + 1} (B frame)")
-    a1.set_ylabel("attitude error sigma_BR (MRP)" if error else "hub attitude sigma_BN (MRP)")
-    a2.set_ylabel("hub rate omega_BN_B [rad/s]")
-    a2.set_xlabel("time [s]")
-    for ax in (a1, a2):
+        axes[0].plot(traj.t, sig[:, i], label=f"sigma_{i + 1}")
+        axes[1].plot(traj.t, np.degrees(traj.omega_BN_B[:, i]), label=f"omega_{i + 1} (B frame)")
+        if torque:
+            axes[2].plot(traj.t, traj.L_ctrl_B[:, i], label=f"L_{i + 1} (B frame)")
+    if error:
+        axes[0].set_title("hub attitude error sigma_BR (MRP, relative to the controller's target)",
+                          fontsize=10)
+    else:
+        axes[0].set_title("hub attitude sigma_BN (MRP)", fontsize=10)
+    axes[0].set_ylabel("MRP [-]")
+    axes[1].set_title("hub angular velocity omega_BN_B", fontsize=10)
+    axes[1].set_ylabel("rate [deg/s]")
+    if torque:
+        axes[2].set_title("controller torque on the hub L_ctrl_B", fontsize=10)
+        axes[2].set_ylabel("torque [N m]")
+    axes[-1].set_xlabel("time [s]")
+    for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    return finish(fig, _title(traj, "hub attitude error and rate" if error else "hub attitude and rate"),
-                  path)
+    what = "hub attitude error, rates and controller torque" if torque else "hub attitude and rates"
+    return finish(fig, _title(traj, what), path)
 
 
 def motor_dofs(traj: Trajectory) -> list[int]:
@@ -132,21 +205,34 @@ def motor_torques_figure(traj: Trajectory, path) -> Path:
                              squeeze=False)
     for ax, i in zip(axes[:, 0], dofs):
         if traj.u_command is not None:
-            ax.step(traj.t, traj.u_command[:, i], "--", where="post", color="0.5", lw=1.0,
-                    label="commanded")
+            ax.step(traj.t, traj.u_command[:, i], where="post", color="k", ls=(0, (4, 3)), lw=0.9,
+                    zorder=3, label="commanded")   # on top: a command met exactly still shows
         ax.step(traj.t, traj.u_applied[:, i], where="post", color="C0", label="applied")
-        ax.set_ylabel(f"{traj.dof_names[i]}\ntorque [N m]", fontsize=9)
+        ax.set_ylabel(f"{traj.labels[i]}\ntorque [N m]", fontsize=9)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
     return finish(fig, _title(traj, "motor torque, commanded and applied (after limits)"), path)
 
 
+FIGURES = {"hinges.png": hinges_figure, "hub.png": hub_figure, "conservation.png": conservation_figure,
+           "motors.png": motor_torques_figure}   # motors.png: only with a motorized DOF
+
+
 def all_figures(traj: Trajectory, folder) -> list[Path]:
+    """The figures of ``FIGURES`` this trajectory has into ``folder``
+    (created when missing); each file is written whole or not at all, and a
+    failure removes the ones this call wrote."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    out = [hinges_figure(traj, folder / "hinges.png"), hub_figure(traj, folder / "hub.png"),
-           conservation_figure(traj, folder / "conservation.png")]
-    if motor_dofs(traj):
-        out.append(motor_torques_figure(traj, folder / "motors.png"))
+    out = []
+    try:
+        for name, draw in FIGURES.items():
+            if draw is motor_torques_figure and not motor_dofs(traj):
+                continue
+            out.append(draw(traj, folder / name))
+    except BaseException:
+        for p in out:
+            p.unlink(missing_ok=True)
+        raise
     return out

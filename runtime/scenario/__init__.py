@@ -29,6 +29,8 @@ from .profiles import Constant, Profile, Segment, check_profile_on
 
 INTEGRATORS = ("rk4", "dopri5")
 MULTIPLE_TOL = 1e-9  # output_dt / dt may differ from an integer by this, relative
+MAX_STEPS = 1e10     # fixed steps in a run: hours of computing, and far inside a C long
+MAX_ROWS = 1e8       # recorded rows: the trajectory is held in memory
 
 
 def steps_in(interval: float, dt: float) -> int | None:
@@ -66,6 +68,16 @@ class Simulation:
             raise ModelError("output_dt", f"must be > 0, got {self.output_dt}")
         if steps_in(self.output_dt, self.dt) is None:
             raise ModelError("output_dt", f"{self.output_dt} is not a multiple of dt = {self.dt}")
+        if self.duration / self.dt > MAX_STEPS:
+            raise ModelError("dt", f"{self.dt:g} s would take {self.duration / self.dt:.3g} steps over "
+                                   f"duration = {self.duration:g} s (at most {MAX_STEPS:.0e})")
+        if self.output_dt / self.dt > MAX_STEPS:
+            raise ModelError("output_dt", f"{self.output_dt:g} s is more than {MAX_STEPS:.0e} steps of "
+                                          f"dt = {self.dt:g} s")
+        if self.duration / self.output_dt > MAX_ROWS:
+            raise ModelError("output_dt", f"{self.output_dt:g} s would record "
+                                          f"{self.duration / self.output_dt:.3g} rows (at most "
+                                          f"{MAX_ROWS:.0e}): a longer output_dt")
         for key in ("rtol", "atol"):
             value = getattr(self, key)
             if value is None:
@@ -102,10 +114,13 @@ class Gravity:
     """Point-mass central body at N, evaluated at the system center of mass C
     (a uniform field on every body); with ``gradient`` each body (and the hub)
     feels it at its own center of mass and through its own inertia
-    (MacCullagh's potential, ``integrator.c``: gravity_part)."""
+    (MacCullagh's potential, ``integrator.c``: gravity_part).  ``radius``
+    (optional, m) is the body's radius, used only to warn about an orbit
+    whose periapsis lies inside it."""
 
     mu: float
     gradient: bool = False
+    radius: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "mu", as_scalar(self.mu, "mu"))
@@ -113,6 +128,10 @@ class Gravity:
             raise ModelError("gradient", f"expected true or false, got {self.gradient!r}")
         if not self.mu > 0.0:
             raise ModelError("mu", f"must be > 0, got {self.mu}")
+        if self.radius is not None:
+            object.__setattr__(self, "radius", as_scalar(self.radius, "radius"))
+            if not self.radius > 0.0:
+                raise ModelError("radius", f"must be > 0, got {self.radius}")
 
 
 @dataclass(frozen=True)
@@ -188,6 +207,9 @@ class Scenario:
         object.__setattr__(self, "profiles", dict(self.profiles))
         self._check_translation()
         self._check_hinges()
+        if self.controller is not None and self.controller.period / self.simulation.dt > MAX_STEPS:
+            raise ModelError("hub.controller.period", f"{self.controller.period:g} s is more than "
+                                                      f"{MAX_STEPS:.0e} steps of dt")
         self._check_inputs()
         if self.output is not None:
             self.output.check(self.model)
@@ -211,7 +233,9 @@ class Scenario:
         bodies = [b for ch in self.model.chains for b in ch.bodies]
         for key, profile in self.profiles.items():
             if key not in names:
-                raise ModelError(f"{key}.profile", f"no such hinge (hinges: {', '.join(names)})")
+                raise ModelError(f"{key}.profile", "no such hinge (hinges: " + ", ".join(
+                    dof if dof == lbl else f"{dof} = {lbl}"
+                    for dof, lbl in zip(names, self.model.dof_labels)) + ")")
             if not isinstance(profile, tuple(PROFILE_KINDS.values())):
                 raise ModelError(f"{key}.profile", f"not a profile: {profile!r}")
         for name, body in zip(names, bodies):
@@ -219,7 +243,7 @@ class Scenario:
             if body.hinge.locked and body.hinge.theta_dot != 0.0:
                 raise ModelError(f"{body.where}.theta_dot", "a locked hinge starts (and stays) at rest")
             if prof is not None:
-                check_profile_on(body.hinge, prof, f"{name}.profile")
+                check_profile_on(body.hinge, prof, f"{body.where}.profile")
 
     def _check_inputs(self):
         names = self.model.dof_names
@@ -256,7 +280,7 @@ class Scenario:
         motion (empty when they are); ``affected`` tells which may drift.
         Locked hinges do no work and count as conservative."""
         why = []
-        names = self.model.dof_names
+        names, labels = self.model.dof_names, dict(zip(self.model.dof_names, self.model.dof_labels))
         free = [(n, b) for n, b in zip(names, self.bodies()) if not b.hinge.locked]
         if any(b.hinge.c != 0.0 for _, b in free):
             why.append("damping (c > 0)")
@@ -269,7 +293,7 @@ class Scenario:
         moving = [n for n, b in free
                   if b.hinge.theta_dot_ref != 0.0 or (n in self.profiles and self.profiles[n].moving())]
         if moving:
-            why.append("moving references (" + ", ".join(moving) + ")")
+            why.append("moving references (" + ", ".join(labels[n] for n in moving) + ")")
         if np.any(self.loads.L_B):
             why.append("external torque (L_B)")
         if np.any(self.loads.F_N):

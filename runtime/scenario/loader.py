@@ -35,7 +35,7 @@ from .tables import Keys, Table, hinge_inputs
 # -- the keys the loader's own readers read ------------------------------------
 
 SIMULATION = Keys("[simulation]", ("duration", "dt", "integrator", "output_dt", "rtol", "atol"))
-GRAVITY = Keys("[gravity]", ("mu", "gradient"))
+GRAVITY = Keys("[gravity]", ("mu", "gradient", "radius"))
 ORBIT = Keys("[hub.orbit]", ("a", "e", "i", "raan", "argp", "f"))
 CONTROLLER = Keys("[hub.controller]", ("type", "sigma_RN", "K", "P", "T", "xi", "period"))
 HUB = Keys("[hub]", ("mass", "I_Bc_B", "r_BcB_B", "sigma_BN", "omega_BN_B", "r_BN_N", "v_BN_N",
@@ -70,6 +70,15 @@ def load(path) -> Scenario:
         raise err.with_source(path.name) from None
     except tomllib.TOMLDecodeError as err:
         raise ModelError("(syntax)", f"not valid TOML: {err}", path.name) from None
+    except UnicodeDecodeError as err:
+        raise ModelError("(file)", f"not a scenario file: byte {err.start} is not UTF-8 text "
+                                   "(a TOML file is UTF-8)", path.name) from None
+    except RecursionError:
+        raise ModelError("(syntax)", "nested too deeply to read", path.name) from None
+    except (np.linalg.LinAlgError, OverflowError, FloatingPointError):
+        # finite numbers whose products leave double precision (a length of 1e300 m)
+        raise ModelError("(model)", "the model's numbers overflow double precision in its checks "
+                                    "(a mass, length or inertia far out of range?)", path.name) from None
     except OSError as err:
         raise ModelError("(file)", f"cannot read: {err.strerror}", str(path)) from None
 
@@ -86,11 +95,11 @@ def from_dict(data: dict, folder: Path | None = None) -> Scenario:
     grav = top.table("gravity")
     gravity = None
     if grav is not None:
-        mu = grav.number("mu")
+        mu, radius = grav.number("mu"), grav.number("radius", None)
         gradient = grav.boolean("gradient", False)
         grav.finish()
         with within("gravity"):
-            gravity = Gravity(mu, gradient)
+            gravity = Gravity(mu, gradient, radius)
     hub_t = top.table("hub")
     if hub_t is None:
         raise ModelError("hub", "missing required table")

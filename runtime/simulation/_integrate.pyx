@@ -69,6 +69,9 @@ cdef extern from "integrator.h" nogil:
         double last_h
         long out_stride, ctrl_stride
         double rtol, atol
+        int watch
+        double drift_bound
+        double I_scale
         long n_out
         const double *t_out
         double *out_t
@@ -88,10 +91,14 @@ cdef extern from "integrator.h" nogil:
         double failed_t
         long pause_step
         double t_pause
+        int failed_what
+        double failed_change
+        double *x
     int KC_RK4, KC_DOPRI5
     int KC_AUX_R_CN, KC_AUX_V_CN, KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT
     int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_L_EXT, KC_AUX_F_EXT, KC_AUX_V_GG, KC_AUX_N
-    int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP
+    int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP, KC_ERR_DRIFT
+    int KC_WATCH_E_ORB, KC_WATCH_H_ORB, KC_WATCH_E_ROT, KC_WATCH_H_ROT
     int kc_sim_nx(const kc_sim *s)
     size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles)
     int kc_sim_start(kc_sim *s, const double *x0)
@@ -118,10 +125,14 @@ AUX = dict(r_CN_N=slice(KC_AUX_R_CN, KC_AUX_R_CN + 3), v_CN_N=slice(KC_AUX_V_CN,
            sigma_BR=slice(KC_AUX_SIGMA_BR, KC_AUX_SIGMA_BR + 3), m_sc=KC_AUX_M_SC,
            L_ext_B=slice(KC_AUX_L_EXT, KC_AUX_L_EXT + 3), F_ext_N=slice(KC_AUX_F_EXT, KC_AUX_F_EXT + 3), V_gg=KC_AUX_V_GG)
 DONE, MORE, PAUSED = KC_DONE, KC_MORE, KC_PAUSED
+FACTOR, NONFINITE, DRIFT = KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_DRIFT
+WATCH = {"E_orb": KC_WATCH_E_ORB, "H_orb_N": KC_WATCH_H_ORB, "E_rot": KC_WATCH_E_ROT,
+         "H_rot_N": KC_WATCH_H_ROT}
 ERRORS = {
     KC_ERR_FACTOR: "a mass matrix could not be factored (singular configuration)",
     KC_ERR_NONFINITE: "the state became NaN or infinite (step too large for this model?)",
     KC_ERR_STEP: "the adaptive step size fell below round-off",
+    KC_ERR_DRIFT: "a conserved quantity moved more than the divergence bound per step",
 }
 
 
@@ -158,7 +169,8 @@ cdef class Simulator:
                   seg_coef, act, double mu, L_B, F_N, int controller, double K, double P, sigma_RN,
                   double ctrl_period, int method, double dt, double duration, long n_steps,
                   double last_h, long out_stride, long ctrl_stride, double rtol, double atol,
-                  t_out, u_profile=None, hub_profile=None, bint gradient=False, layout=None):
+                  t_out, u_profile=None, hub_profile=None, bint gradient=False, layout=None,
+                  int watch=0, double drift_bound=0.0, double I_scale=0.0):
         cdef const kc_api *api = <const kc_api *> PyCapsule_GetPointer(capsule, "kanechain.kc_api")
         cdef uintptr_t ptr = <uintptr_t> kernel.model_ptr()
         self.s.api = api
@@ -243,6 +255,9 @@ cdef class Simulator:
         self.s.ctrl_stride = ctrl_stride
         self.s.rtol = rtol
         self.s.atol = atol
+        self.s.watch = watch
+        self.s.drift_bound = drift_bound
+        self.s.I_scale = I_scale
         K_rows = len(t_out)
         self.s.n_out = K_rows
         self.s.t_out = &to[0]
@@ -467,3 +482,18 @@ cdef class Simulator:
     @property
     def failed_t(self):
         return self.s.failed_t
+
+    @property
+    def failed_what(self):
+        """After DRIFT: the WATCH bit of the quantity that moved."""
+        return self.s.failed_what
+
+    @property
+    def failed_change(self):
+        """After DRIFT: its change per step relative to its scale."""
+        return self.s.failed_change
+
+    def state(self):
+        """A copy of the current state (after a failure: the last one reached)."""
+        cdef double[::1] xv = <double[:self.nx]> self.s.x
+        return np.array(xv, copy=True)

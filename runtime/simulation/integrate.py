@@ -17,21 +17,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..analysis.advice import drift_tolerance, inertia_bound, stability_limit
 from ..derivation.model import ACTUATOR_LAWS, Actuator
 from ..derivation.reference import mrp_to_dcm
 from ..generated._kernels import Kernel, api_capsule
-from ..scenario import MULTIPLE_TOL, CenterOfMass, PointB, Scenario, steps_in
+from ..scenario import MULTIPLE_TOL, QUANTITIES, CenterOfMass, PointB, Scenario, affected, steps_in
 from ..scenario.orbit import Orbit
 from ..scenario.profiles import pack
 from ..templates.layout import BODY_SLOTS, HUB_SLOTS, block_size, offsets
 from . import fsw as fsw_loop
-from ._integrate import ACTUATOR_FIELDS, AUX, DONE, ERRORS, METHODS, MORE, PAUSED, Simulator
+from ._integrate import (ACTUATOR_FIELDS, AUX, DONE, DRIFT, ERRORS, FACTOR, METHODS, MORE,
+                         NONFINITE, PAUSED, WATCH, Simulator)
 from .outputs import outputs as output_arrays
 from .trajectory import Trajectory
 
 
+# The divergence watch: between two recorded rows, a quantity this motion
+# conserves (E_orb, H_orb_N, E_rot, H_rot_N; see Scenario.nonconservative)
+# may change by at most this much per step, relative to its size (integrator.c,
+# watch_scales).  A resolved RK4 or dopri5 step changes it by round-off; RK4 at
+# |lambda| dt = 0.65 on an oscillator already loses 1e-3 of its energy per step.
+DRIFT_BOUND = 1e-3
+
+
 class IntegrationError(RuntimeError):
-    """The integration could not go on (singular configuration, blow-up)."""
+    """The integration could not go on (blow-up, singular configuration):
+    one line saying when and what.  ``partial`` is the trajectory up to the
+    last recorded row before the failure."""
+
+    def __init__(self, message: str, partial: Trajectory | None = None):
+        super().__init__(message)
+        self.partial = partial
 
 
 @dataclass(frozen=True)
@@ -91,10 +107,12 @@ def gravity_layout() -> tuple:
             body["I_SC"])
 
 
-def build(scenario: Scenario, solver: str = "recursive"):
+def build(scenario: Scenario, solver: str = "recursive", watch: bool = True):
     """The compiled loop's Simulator for this scenario (not yet started).  ``solver`` is the
     kernel's (``Kernel``): keep the default "recursive" for long chains, where "dense" is
-    less accurate (2.5e-10 relative at N = 64 on the benchmark chain against 1.1e-14)."""
+    less accurate (2.5e-10 relative at N = 64 on the benchmark chain against 1.1e-14).
+    ``watch``: the divergence watch on the quantities the scenario conserves
+    (off under flight software, whose commands the scenario does not show)."""
     sim = scenario.simulation
     bodies = scenario.bodies()
     seg_start, seg_t0, seg_coef = pack(scenario.reference_segments())
@@ -124,7 +142,15 @@ def build(scenario: Scenario, solver: str = "recursive"):
         t_out=sim.output_times(),
         gradient=bool(scenario.gravity and scenario.gravity.gradient), layout=gravity_layout(),
         u_profile=pack(motor) if motor is not None else None,
-        hub_profile=pack(hub) if hub is not None else None)
+        hub_profile=pack(hub) if hub is not None else None,
+        watch=_watch(scenario) if watch else 0, drift_bound=DRIFT_BOUND,
+        I_scale=inertia_bound(scenario.model))
+
+
+def _watch(scenario: Scenario) -> int:
+    """The divergence watch's bits: the quantities this motion conserves."""
+    free = affected(scenario.nonconservative())
+    return sum(WATCH[q] for q in QUANTITIES if q not in free)
 
 
 def run(scenario: Scenario, progress=None, solver: str = "recursive", fsw=None,
@@ -135,7 +161,7 @@ def run(scenario: Scenario, progress=None, solver: str = "recursive", fsw=None,
     (``simulation.fsw``); its commands are held until the next call.
     ``solver``: as for ``build`` (the dense solve is less accurate on long
     chains)."""
-    sm = build(scenario, solver)
+    sm = build(scenario, solver, watch=fsw is None)
     x0 = initial_state(scenario, sm.mass_props)
     rc = sm.start(x0)
     start = time.perf_counter()
@@ -150,7 +176,11 @@ def run(scenario: Scenario, progress=None, solver: str = "recursive", fsw=None,
             pauses.act(sm)
     wall = time.perf_counter() - start
     if rc != DONE:
-        raise IntegrationError(f"at t = {sm.failed_t:.9g} s: {ERRORS.get(rc, f'error {rc}')}")
+        message = failure(scenario, sm, rc)
+        partial = _trajectory(scenario, sm, wall, pauses) if sm.rows > 0 else None
+        if partial is not None:
+            partial.extra["failure"] = np.str_(message)
+        raise IntegrationError(message, partial)
     return _trajectory(scenario, sm, wall, pauses)
 
 
@@ -170,6 +200,50 @@ def _advance(sm, progress, start) -> int:
         chunk = int(min(max(chunk * 0.1 / max(lap, 1e-6), 16), chunk * 8 + 16))
 
 
+def failure(scenario: Scenario, sm, rc: int) -> str:
+    """One line: when the run stopped, why, and what showed it.  A failure
+    with an RK4 step beyond the fastest mode's stability limit is a
+    divergence whatever showed it (a NaN stage can break a factorization)."""
+    sim = scenario.simulation
+    limit = float("nan")
+    if sim.integrator == "rk4":
+        try:
+            limit = stability_limit(scenario)
+        except (ValueError, np.linalg.LinAlgError):  # no linearization at this configuration
+            pass
+    x = sm.state()
+    blew_up = rc in (NONFINITE, DRIFT) or not np.all(np.isfinite(x)) or sim.dt > limit
+    head = f"{sim.integrator.upper()} {'diverged' if blew_up else 'stopped'} at t = {sm.failed_t:.6g} s"
+    if rc == NONFINITE:
+        what = f"{_state_entry(scenario, int(np.flatnonzero(~np.isfinite(x))[0]))} became non-finite"
+    elif rc == DRIFT:
+        q = next(q for q, bit in WATCH.items() if bit == sm.failed_what)
+        what = (f"{q}, a constant of this motion, moved by {sm.failed_change:.3g} of its size per "
+                f"step (bound {DRIFT_BOUND:g})")
+    elif blew_up:
+        what = "a stage's mass matrix could not be factored" if rc == FACTOR else ERRORS.get(rc, rc)
+    else:
+        what = ERRORS.get(rc, f"error {rc}")
+    cause = None
+    if blew_up and sim.dt > limit:
+        cause = f"dt = {sim.dt:g} s exceeds the stability limit {limit:.3g} s of the fastest mode"
+    elif blew_up and np.isfinite(limit):
+        cause = f"dt = {sim.dt:g} s is within the stability limit {limit:.3g} s of the fastest mode at t = 0"
+    return f"{head}: {cause} ({what})" if cause else f"{head}: {what}"
+
+
+def _state_entry(scenario: Scenario, i: int) -> str:
+    """State component i by name: omega_BN_B[2], theta_dot of arm.link[1].axis[2] (arm.body[2])."""
+    n = scenario.model.n_total
+    if i < 12:
+        key = ("r_BN_N", "v_BN_N", "sigma_BN", "omega_BN_B")[i // 3]
+        return f"{key}[{i % 3 + 1}]"
+    j = (i - 12) % n
+    label, name = scenario.model.dof_labels[j], scenario.model.dof_names[j]
+    dof = label if label == name else f"{label} ({name})"
+    return f"{'theta' if i < 12 + n else 'theta_dot'} of {dof}"
+
+
 def _trajectory(scenario: Scenario, sm, wall: float, pauses) -> Trajectory:
     K = sm.rows
     n = scenario.model.n_total
@@ -182,6 +256,7 @@ def _trajectory(scenario: Scenario, sm, wall: float, pauses) -> Trajectory:
         omega_BN_B=x[:, 9:12].copy(), theta=x[:, 12:12 + n].copy(),
         theta_dot=x[:, 12 + n:12 + 2 * n].copy(),
         dof_names=np.array(scenario.model.dof_names, dtype=str).reshape(-1),
+        dof_labels=np.array(scenario.model.dof_labels, dtype=str).reshape(-1),
         E_orb=col("E_orb"), H_orb_N=col("H_orb_N"), E_rot=col("E_rot"), H_rot_N=col("H_rot_N"),
         name=scenario.name, m_sc=float(aux[0, AUX["m_sc"]]),
         mu=scenario.gravity.mu if scenario.gravity else 0.0,
@@ -190,6 +265,7 @@ def _trajectory(scenario: Scenario, sm, wall: float, pauses) -> Trajectory:
         u_command=np.ascontiguousarray(motor[:, :n]), u_applied=np.ascontiguousarray(motor[:, n:2 * n]),
         L_ctrl_B=col("L_ctrl_B"), sigma_BR=col("sigma_BR") if ctrl else None,
         steps=int(sm.steps), rejected=int(sm.rejected), wall_time=wall,
+        drift_tol=drift_tolerance(scenario, int(sm.steps)),
         extra=_interface_arrays(scenario, sm, K, pauses))
 
 
@@ -214,4 +290,5 @@ def _interface_arrays(scenario: Scenario, sm, K: int, pauses) -> dict:
     return extra
 
 
-__all__ = ["run", "build", "initial_state", "step_grid", "IntegrationError", "MULTIPLE_TOL"]
+__all__ = ["run", "build", "initial_state", "step_grid", "IntegrationError", "MULTIPLE_TOL",
+           "DRIFT_BOUND"]

@@ -420,9 +420,59 @@ static void write_row(kc_sim *s, long k) {
     if (n && s->model->locked) memcpy(s->out_locked + (size_t)k * n, s->model->locked, n);
 }
 
-static void record_row(kc_sim *s) {
-    write_row(s, s->next_row);
-    s->next_row++;
+/* Scales of the watched quantities, from row 0: E_orb the larger of its two
+ * terms (E_orb itself may be near zero), H_orb_N m |r_CN| |v_CN|, E_rot its
+ * value; H_rot_N |H_rot_N(0)|, raised at each row to sqrt(2 E_rot I_scale),
+ * the largest |H| the rotational energy allows.  A zero scale turns its watch off. */
+static void watch_scales(kc_sim *s, const double *a) {
+    double m = a[KC_AUX_M_SC], r = sqrt(dot3(a + KC_AUX_R_CN, a + KC_AUX_R_CN));
+    double v2 = dot3(a + KC_AUX_V_CN, a + KC_AUX_V_CN);
+    s->watch_scale[0] = fmax(0.5 * m * v2, s->mu > 0.0 ? s->mu * m / r : 0.0);
+    s->watch_scale[1] = m * r * sqrt(v2);
+    s->watch_scale[2] = fabs(a[KC_AUX_E_ROT]);
+    s->watch_scale[3] = sqrt(dot3(a + KC_AUX_H_ROT, a + KC_AUX_H_ROT));
+    for (int q = 0; q < 4; ++q)
+        if (!(s->watch_scale[q] > 0.0) && q != 3) s->watching &= ~(1 << q);
+}
+
+/* the divergence watch between rows k - 1 and k; 0 or KC_ERR_DRIFT */
+static int watch_row(kc_sim *s, const double *a) {
+    const double *p = a - KC_AUX_N;
+    double steps = (double)(s->step - s->row_step);
+    static const int at[4] = {KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT};
+    double scale[4] = {s->watch_scale[0], s->watch_scale[1], s->watch_scale[2],
+                       fmax(s->watch_scale[3], sqrt(2.0 * fmax(fmax(a[KC_AUX_E_ROT], p[KC_AUX_E_ROT]), 0.0)
+                                                      * s->I_scale))};
+    for (int q = 0; q < 4; ++q) {
+        if (!(s->watching & (1 << q)) || !(scale[q] > 0.0)) continue;
+        double d;
+        if (q == 0 || q == 2) d = fabs(a[at[q]] - p[at[q]]);
+        else {
+            double dv[3] = {a[at[q]] - p[at[q]], a[at[q] + 1] - p[at[q] + 1], a[at[q] + 2] - p[at[q] + 2]};
+            d = sqrt(dot3(dv, dv));
+        }
+        double change = d / (scale[q] * steps);
+        if (!(change <= s->drift_bound)) { /* also NaN */
+            s->failed_what = 1 << q;
+            s->failed_change = change;
+            return KC_ERR_DRIFT;
+        }
+    }
+    return 0;
+}
+
+static int record_row(kc_sim *s) {
+    long k = s->next_row;
+    write_row(s, k);
+    s->next_row = k + 1;
+    int rc = 0;
+    if (s->watching) {
+        if (k == 0) watch_scales(s, s->out_aux + (size_t)k * KC_AUX_N);
+        else if (s->step > s->row_step) rc = watch_row(s, s->out_aux + (size_t)k * KC_AUX_N);
+    }
+    s->row_step = s->step;
+    if (rc) s->failed_t = s->t;
+    return rc;
 }
 
 /* ---- steps ---------------------------------------------------------------- */
@@ -473,14 +523,19 @@ static int advance_rk4(kc_sim *s, long max_steps) {
         if (s->hinges.act) hold_motor_torques(s, t, x);
         int rc = rk4_step(s, t, h, x, xnew);
         if (rc) { s->failed_t = t; return rc; }
-        if (!all_finite(xnew, nx)) { s->failed_t = t; return KC_ERR_NONFINITE; }
+        if (!all_finite(xnew, nx)) { /* keep the bad state for the report */
+            memcpy(x, xnew, sizeof(double) * (size_t)nx);
+            s->failed_t = t;
+            return KC_ERR_NONFINITE;
+        }
         memcpy(x, xnew, sizeof(double) * (size_t)nx);
         switch_mrp(x);
         s->step = j + 1;
         s->t = (s->step == s->n_steps) ? s->duration : (double)s->step * s->dt;
         /* a held torque is sampled at the step boundary, before the row that shows it */
         if (s->ctrl_stride > 0 && s->step % s->ctrl_stride == 0) sample_controller(s);
-        if (s->step % s->out_stride == 0 || s->step == s->n_steps) record_row(s);
+        if (s->step % s->out_stride == 0 || s->step == s->n_steps)
+            if ((rc = record_row(s))) return rc;
     }
     return KC_DONE;
 }
@@ -579,7 +634,7 @@ static int advance_dopri5(kc_sim *s, long max_steps) {
             long k = (long)floor(s->t / s->ctrl_period + 0.5) + 1;
             s->next_sample = (double)k * s->ctrl_period;
         }
-        if (s->t >= s->t_out[s->next_row]) record_row(s);
+        if (s->t >= s->t_out[s->next_row] && (rc = record_row(s))) return rc;
     }
     return KC_DONE;
 }
@@ -593,7 +648,10 @@ void kc_sim_set_state(kc_sim *s, const double *x) {
 void kc_sim_inputs_changed(kc_sim *s) {
     s->k1_valid = 0;
     hold_motor_torques(s, s->t, s->x);
-    if (s->next_row > 0 && s->out_t[s->next_row - 1] == s->t) write_row(s, s->next_row - 1);
+    if (s->next_row > 0 && s->out_t[s->next_row - 1] == s->t) {
+        write_row(s, s->next_row - 1);
+        if (s->next_row == 1 && s->watching) watch_scales(s, s->out_aux); /* row 0 changed */
+    }
 }
 
 int kc_sim_start(kc_sim *s, const double *x0) {
@@ -607,14 +665,17 @@ int kc_sim_start(kc_sim *s, const double *x0) {
     s->h = s->dt;
     s->k1_valid = 0;
     s->failed_t = 0.0;
+    s->failed_what = 0;
+    s->failed_change = 0.0;
+    s->row_step = 0;
+    s->watching = s->watch;
     s->L_hold[0] = s->L_hold[1] = s->L_hold[2] = 0.0;
     for (int i = 0; i < s->model->n_total; ++i) s->stribeck[i] = 0;
     hold_motor_torques(s, 0.0, s->x);
     sample_controller(s);
     s->next_sample = s->ctrl_period > 0.0 ? s->ctrl_period : 0.0;
     if (!all_finite(s->x, nx)) return KC_ERR_NONFINITE;
-    record_row(s);
-    return 0;
+    return record_row(s);
 }
 
 int kc_sim_advance(kc_sim *s, long max_steps) {

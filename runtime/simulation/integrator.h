@@ -28,6 +28,13 @@
 #define KC_ERR_NONFINITE (-2) /* the state became NaN or infinite */
 #define KC_ERR_STEP (-3)      /* dopri5: the step size fell below round-off */
 #define KC_PAUSED 2           /* reached the pause (flight software, events) */
+#define KC_ERR_DRIFT (-4)     /* a watched conserved quantity moved more than drift_bound per step */
+
+/* bits of kc_sim.watch: the conserved quantities of this motion */
+#define KC_WATCH_E_ORB 1
+#define KC_WATCH_H_ORB 2
+#define KC_WATCH_E_ROT 4
+#define KC_WATCH_H_ROT 8
 
 #define KC_PROFILE_COEFS 6    /* theta_ref = sum_k c_k (t - t0)^k, k = 0..5 */
 
@@ -106,6 +113,13 @@ typedef struct kc_sim {
     long ctrl_stride;               /* rk4: steps between controller samples (0: every stage) */
     double rtol, atol;              /* dopri5 */
 
+    /* divergence watch at each recorded row (0: off): between two rows a
+     * watched quantity may change by at most drift_bound per step taken,
+     * relative to its scale (record_row, integrator.c) */
+    int watch;                      /* KC_WATCH_* bits */
+    double drift_bound;
+    double I_scale;                 /* kg m^2, bound on the largest principal inertia about B */
+
     /* recorded rows (owned by the caller) */
     long n_out;
     const double *t_out;            /* the recorded times (dopri5 lands on them) */
@@ -137,6 +151,11 @@ typedef struct kc_sim {
     double failed_t;                /* time of a failure */
     long pause_step;                /* rk4: pause after this step (<= 0: never) */
     double t_pause;                 /* dopri5: pause at this time (<= 0: never) */
+    int failed_what;                /* KC_ERR_DRIFT: the KC_WATCH_* bit that moved */
+    double failed_change;           /* KC_ERR_DRIFT: its change / (scale * steps) */
+    int watching;                   /* the watch bits in force (a zero scale drops its bit) */
+    double watch_scale[4];          /* set from row 0 */
+    long row_step;                  /* steps taken at the last recorded row */
 } kc_sim;
 
 int kc_sim_nx(const kc_sim *s);

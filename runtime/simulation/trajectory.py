@@ -4,6 +4,8 @@ the target only when complete."""
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -45,6 +47,7 @@ class Trajectory:
     E_rot: np.ndarray
     H_rot_N: np.ndarray
     # keys added to the first format's (docs/scenario-format.md)
+    dof_labels: np.ndarray | None = None   # the components' names of the DOFs (None: dof_names)
     name: str = ""
     m_sc: float = 0.0
     mu: float = 0.0
@@ -58,22 +61,37 @@ class Trajectory:
     steps: int = 0
     rejected: int = 0
     wall_time: float = 0.0
+    drift_tol: np.ndarray | None = None  # verify's default tolerances of E_orb, H_orb_N, E_rot, H_rot_N
     extra: dict = field(default_factory=dict)
 
     @property
     def n_total(self) -> int:
         return self.theta.shape[1]
 
+    @property
+    def labels(self) -> list[str]:
+        """Each DOF's label (``arm.link[2].axis[1]``), its ``dof_names`` entry
+        when the file has none."""
+        src = self.dof_names if self.dof_labels is None else self.dof_labels
+        return [str(x) for x in src]
+
+    def label(self, i: int) -> str:
+        """DOF i for a message: the label, and its ``dof_names`` entry beside it when they differ."""
+        lbl, name = self.labels[i], str(self.dof_names[i])
+        return lbl if lbl == name else f"{lbl} ({name})"
+
     def arrays(self) -> dict[str, np.ndarray]:
         """The trajectory file's keys and arrays (docs/scenario-format.md)."""
         arrays = {k: getattr(self, k) for k in SPEC_KEYS}
         arrays["dof_names"] = np.asarray(self.dof_names, dtype=str).reshape(-1)
+        arrays["dof_labels"] = np.asarray(self.labels, dtype=str).reshape(-1)
         arrays.update(format=np.int64(FORMAT), name=np.str_(self.name), m_sc=np.float64(self.m_sc),
                       mu=np.float64(self.mu),
                       nonconservative=np.asarray(list(self.nonconservative), dtype=str).reshape(-1),
                       steps=np.int64(self.steps), rejected=np.int64(self.rejected),
                       wall_time=np.float64(self.wall_time))
-        for key in ("theta_ref", "theta_dot_ref", "u_command", "u_applied", "L_ctrl_B", "sigma_BR"):
+        for key in ("theta_ref", "theta_dot_ref", "u_command", "u_applied", "L_ctrl_B", "sigma_BR",
+                    "drift_tol"):
             if getattr(self, key) is not None:
                 arrays[key] = getattr(self, key)
         arrays.update(self.extra)
@@ -110,44 +128,76 @@ class Trajectory:
                        header=",".join(header), comments="")
 
 
+# what a damaged or foreign file raises while it is read
+_UNREADABLE = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, KeyError, IndexError,
+               TypeError)
+
+# optional added keys: name -> columns per row (None: one per DOF, not per row)
+_ADDED_ARRAYS = {"theta_ref": "n", "theta_dot_ref": "n", "u_command": "n", "u_applied": "n",
+                 "L_ctrl_B": 3, "sigma_BR": 3,
+                 "dof_labels": None, "drift_tol": 4}
+
+
 def load(path) -> Trajectory:
     """Read a trajectory file; a missing or malformed spec key is a ModelError
-    naming the file and the key."""
+    naming the file and the key, and so is a file that is no readable .npz
+    (truncated, another kind of file, a folder)."""
     path = Path(path)
     try:
         data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as err:
-        raise ModelError("(file)", f"not a trajectory file: {err}", path.name) from None
-    with data:
-        keys = set(data.files)
-        for k in list(SPEC_KEYS) + ["dof_names"]:
-            if k not in keys:
-                raise ModelError(k, "missing from the trajectory file", path.name)
-        K = data["t"].shape[0]
-        n = data["dof_names"].shape[0]
-        out = {}
-        for k, cols in SPEC_KEYS.items():
-            a = np.asarray(data[k], float)
-            want = (K,) if cols is None else (K, n if cols == "n" else cols)
-            if a.shape != want:
-                raise ModelError(k, f"expected shape {want}, got {a.shape}", path.name)
-            out[k] = a
-        out["dof_names"] = data["dof_names"]
-        known = {f.name for f in fields(Trajectory)}
-        for k in keys - set(out):
-            if k == "format":
-                continue
-            v = data[k]
-            if k in known and k != "extra":
-                if k in ("name",):
-                    v = str(v)
-                elif k in ("m_sc", "mu", "wall_time"):
-                    v = float(v)
-                elif k in ("steps", "rejected"):
-                    v = int(v)
-                elif k == "nonconservative":
-                    v = tuple(str(s) for s in v)
-                out[k] = v
-            else:
-                out.setdefault("extra", {})[k] = v
-        return Trajectory(**out)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ModelError("(file)", "not a trajectory file: an .npy array, not an .npz archive",
+                             path.name)
+        with data:
+            return _read(data, path.name)
+    except ModelError as err:
+        raise err.with_source(path.name) from None
+    except _UNREADABLE as err:
+        why = getattr(err, "strerror", None) or str(err) or type(err).__name__
+        raise ModelError("(file)", f"not a readable trajectory file: {why}", path.name) from None
+
+
+def _read(data, source: str) -> Trajectory:
+    keys = set(data.files)
+    for k in list(SPEC_KEYS) + ["dof_names"]:
+        if k not in keys:
+            raise ModelError(k, "missing from the trajectory file", source)
+    t, names = data["t"], data["dof_names"]
+    if t.ndim != 1 or t.shape[0] == 0:
+        raise ModelError("t", f"expected a non-empty 1-D array, got shape {t.shape}", source)
+    if names.ndim != 1 or names.dtype.kind != "U":
+        raise ModelError("dof_names", f"expected a 1-D array of strings, got {names.dtype} "
+                                      f"of shape {names.shape}", source)
+    K, n = t.shape[0], names.shape[0]
+    out = {}
+    for k, cols in SPEC_KEYS.items():
+        a = np.asarray(data[k], float)
+        want = (K,) if cols is None else (K, n if cols == "n" else cols)
+        if a.shape != want:
+            raise ModelError(k, f"expected shape {want}, got {a.shape}", source)
+        out[k] = a
+    out["dof_names"] = names
+    known = {f.name for f in fields(Trajectory)}
+    for k in keys - set(out):
+        if k == "format":
+            continue
+        v = data[k]
+        if k in known and k != "extra":
+            if k in _ADDED_ARRAYS:
+                cols = _ADDED_ARRAYS[k]
+                want = {None: (n,), 4: (4,)}.get(cols) or (K, n if cols == "n" else cols)
+                if v.shape != want:
+                    raise ModelError(k, f"expected shape {want}, got {v.shape}", source)
+                v = v.astype(str) if cols is None else np.asarray(v, float)
+            elif k in ("name",):
+                v = str(v)
+            elif k in ("m_sc", "mu", "wall_time"):
+                v = float(v)
+            elif k in ("steps", "rejected"):
+                v = int(v)
+            elif k == "nonconservative":
+                v = tuple(str(s) for s in v)
+            out[k] = v
+        else:
+            out.setdefault("extra", {})[k] = v
+    return Trajectory(**out)
