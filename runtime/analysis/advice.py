@@ -180,12 +180,15 @@ def drift_tolerance(scenario: Scenario, steps: int) -> np.ndarray:
     steps: ten times what the integrator may lose per step, added up over
     the steps, and at most TOL_CAP.  Per step, RK4 on a mode of rate |lambda| loses
     (|lambda| dt)^6 / 72 of its energy (|R(i q)|^2 = 1 - q^6/72 + ... for
-    RK4's amplification factor R), with the orbit's rate for the orbital
-    pair and the bodies' fastest rate for the rotational pair; dopri5 up
-    to its rtol.  Plus ROUNDOFF_PER_STEP of round-off either way."""
+    RK4's amplification factor R), with the bodies' fastest rate for the
+    rotational pair, and for the orbital pair the faster of the orbit's rate
+    and the bodies' (v_CN is a nonlinear function of the hub and hinge states,
+    so their truncation error reaches E_orb and H_orb_N even without gravity);
+    dopri5 up to its rtol.  Plus ROUNDOFF_PER_STEP of round-off either way."""
     sim = scenario.simulation
     if sim.integrator == "rk4":
-        per_step = np.array([orbit_rate(scenario)] * 2 + [body_rate(scenario)] * 2)
+        bodies = body_rate(scenario)
+        per_step = np.array([max(orbit_rate(scenario), bodies)] * 2 + [bodies] * 2)
         per_step = (per_step * sim.dt) ** 6 / 72.0
     else:
         per_step = np.full(4, sim.rtol)

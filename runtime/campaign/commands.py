@@ -293,9 +293,12 @@ def cmd_trajectory(args) -> int:
             arrays[name] = block[:, 0].copy() if name in store.flat else block.copy()
             at += width
         traj = Trajectory(dof_names=np.array(store.traj.attrs["dof_names"], dtype=str),
+                          dof_labels=np.array(store.traj.attrs["dof_labels"], dtype=str),
                           name=store.traj.attrs["name"], m_sc=meta["m_sc"], mu=meta["mu"],
                           nonconservative=tuple(meta["nonconservative"]), steps=meta["steps"],
-                          rejected=meta["rejected"], **arrays)
+                          rejected=meta["rejected"],
+                          drift_tol=None if meta.get("drift_tol") is None else np.array(meta["drift_tol"]),
+                          **arrays)
     traj.save(path)
     print(f"wrote {path}")
     return 0

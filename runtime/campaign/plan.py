@@ -61,7 +61,7 @@ def channel_shapes(nominal: dict) -> dict[str, tuple]:
     traj = integrate(from_dict(probe))
     rows = traj.t.shape[0]
     return {f.name: getattr(traj, f.name).shape[1:] for f in fields(Trajectory)
-            if f.name != "dof_names" and isinstance(getattr(traj, f.name), np.ndarray)
+            if f.name not in ("dof_names", "dof_labels", "drift_tol") and isinstance(getattr(traj, f.name), np.ndarray)
             and getattr(traj, f.name).shape[:1] == (rows,)}
 
 

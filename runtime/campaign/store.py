@@ -87,6 +87,7 @@ def _arrays(path: Path, n: int, p: Prepared) -> None:
     traj.attrs["channels"] = [[name, width] for name, width in p.channels]
     traj.attrs["flat"] = list(p.flat)
     traj.attrs["dof_names"] = list(p.scenario.model.dof_names)
+    traj.attrs["dof_labels"] = list(p.scenario.model.dof_labels)
     traj.attrs["name"] = p.scenario.name
     values = g.create_array("values", shape=(n, len(p.value_columns)),
                             chunks=(1, max(len(p.value_columns), 1)), dtype="f8", fill_value=np.nan)

@@ -73,7 +73,8 @@ def run_one(run: int) -> RunResult:
         return failed(p, run, f"integration failed {err}", row)
     controller = scenario.controller is not None
     meta = dict(status="ok", m_sc=traj.m_sc, mu=traj.mu, nonconservative=list(traj.nonconservative),
-                steps=traj.steps, rejected=traj.rejected)
+                steps=traj.steps, rejected=traj.rejected,
+                drift_tol=None if traj.drift_tol is None else [float(x) for x in traj.drift_tol])
     return RunResult(run, _json(meta), row, figures_of_merit.values(traj, controller, p.conserved),
                      channels(traj, p.channels))
 
