@@ -175,7 +175,7 @@ def test_bad_draws_and_diverging_runs_are_recorded(tmp_path, capsys):
     store = Store(out)
     status = [store.run_meta(i)["status"] for i in range(8)]
     bad = [i for i, s in enumerate(status) if s.startswith("bad draw: hub.mass: must be > 0")]
-    diverged = [i for i, s in enumerate(status) if s.startswith("integration failed at t = ")]
+    diverged = [i for i, s in enumerate(status) if s.startswith("integration failed: ") and "at t = " in s]
     assert bad and diverged, status
     masses = store.values[:, 0]
     assert all(masses[i] <= 0.0 for i in bad)

@@ -70,7 +70,7 @@ def run_one(run: int) -> RunResult:
     try:
         traj = integrate(scenario)
     except IntegrationError as err:
-        return failed(p, run, f"integration failed {err}", row)
+        return failed(p, run, f"integration failed: {err}", row)
     controller = scenario.controller is not None
     meta = dict(status="ok", m_sc=traj.m_sc, mu=traj.mu, nonconservative=list(traj.nonconservative),
                 steps=traj.steps, rejected=traj.rejected,
