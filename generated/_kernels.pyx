@@ -40,6 +40,7 @@ cdef extern from "kanechain_kernel.h" nogil:
     void kc_mass_props(const kc_model *m, const double *ws, double *m_sc, double *c_B, double *cdot_B)
     int kc_dynamics(const kc_model *m, double *ws, const double *F_B, const double *L_B, const double *u, double *rddot_BN_B, double *omegadot_BN_B, double *theta_ddot)
     void kc_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double *H_rot_C_B)
+    void kc_body_frames(const kc_model *m, const double *ws, double *dcm_BS)
     int kc_accelerations(const kc_model *m, double *ws, const double *omega_BN_B, const double *theta, const double *theta_dot, const double *F_B, const double *L_B, const double *u, double *rddot_BN_B, double *omegadot_BN_B, double *theta_ddot)
     void kc_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star)
     void kc_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta)
@@ -272,6 +273,20 @@ cdef class Kernel:
             kc_mass_props(&self.m, &self._ws[0], &m_sc, &c[0], &cdot[0])
             kc_energy_momentum(&self.m, &self._ws[0], &T, &H[0])
         return m_sc, np.asarray(c), np.asarray(cdot), T, np.asarray(H)
+
+    def body_frames(self, const double[::1] theta):
+        """[B S_i] of every body at these hinge angles, (n_total, 3, 3) (Eq. 17's frames)."""
+        cdef int n = self.n_total
+        if theta.shape[0] != n:
+            raise ValueError(f"expected theta ({n},)")
+        cdef double dummy = 0.0
+        cdef double[::1] w = np.zeros(3), zero = np.zeros(max(n, 1))
+        out = np.zeros((max(n, 1), 3, 3))
+        cdef double[:, :, ::1] o = out
+        with nogil:
+            kc_kinematics(&self.m, &self._ws[0], &w[0], &theta[0] if n else &dummy, &zero[0])
+            kc_body_frames(&self.m, &self._ws[0], &o[0, 0, 0])
+        return out[:n]
 
     def blocks(self):
         """BSM blocks of the last ``accelerations`` call: per chain a dict of M_theta, A_star,

@@ -30,4 +30,5 @@ const kc_api kc_api_table = {
     kc_mass_props,
     kc_dynamics,
     kc_energy_momentum,
+    kc_body_frames,
 };

@@ -44,6 +44,8 @@ void kc_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B
 int kc_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 /* After phase 1: kinetic energy relative to C and angular momentum about C, hub included (Eqs. B1, B2). */
 void kc_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
+/* After phase 1: [B S_i] of every body (9 n_total doubles, row-major; Eq. 17's frames), for loads given in a body's frame. */
+void kc_body_frames(const kc_model *m, const double *ws, double *dcm_BS);
 /* Both phases. */
 int kc_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 /* After kc_dynamics: chain's M_theta (n x n, row-major, Eq. 48) and [A* B* C*] (n x 7, Eqs. 49-51), all DOFs, locked ones included. */
@@ -59,6 +61,7 @@ typedef struct kc_api { /* pointers to the functions above, for other extension 
     void (*mass_props)(const kc_model *, const double *, double *, double *, double *);
     int (*dynamics)(const kc_model *, double *, const double *, const double *, const double *, double *, double *, double *);
     void (*energy_momentum)(const kc_model *, const double *, double *, double *);
+    void (*body_frames)(const kc_model *, const double *, double *);
 } kc_api;
 
 /* The table the capsule "kanechain.kc_api" of kanechain.generated._kernels holds. */

@@ -212,6 +212,26 @@ static inline int is_identity3(const double E[9])
            && E[0] == 1.0 && E[4] == 1.0 && E[8] == 1.0;
 }
 
+/* [B S_i] = [B P][S_i0 P]^T [S_i0 S_i] from its parent's [B P] and cos, sin theta_i; returns
+ * [B S_i0] (dcm_BP itself when [S_i0 P] is the identity, else written into dcm_BS0) */
+/* always_inline: merely inlined, gcc schedules kinematics' loop worse (+4.5% of its
+ * instructions at N = 64 under callgrind; forced, -1.2% against the code written in place) */
+static inline __attribute__((always_inline)) const double *
+body_frame(const kc_model *m, int i, const double dcm_BP[9], double c, double s, double dcm_BS0[9],
+           double dcm_BS[9])
+{
+    double Q[9];
+    const double *X = dcm_BP;
+    (void)m;
+    if (!is_identity3(DCM_S0P(i))) {
+        mmt3(dcm_BP, DCM_S0P(i), dcm_BS0);
+        X = dcm_BS0;
+    }
+    axis_rotation(S_HAT_S(i), c, s, Q);
+    mm3(X, Q, dcm_BS);
+    return X;
+}
+
 static void kinematics(const kc_model *m, double *ws, const double omega_BN_B[3],
                        const double *theta, const double *theta_dot)
 {
@@ -233,20 +253,14 @@ static void kinematics(const kc_model *m, double *ws, const double omega_BN_B[3]
             double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *r_Sc = b + KC_BODY_R_SC;
             double *I = b + KC_BODY_I_SC, *omega_SN = b + KC_BODY_OMEGA_SN;
             double *rp_Sc = b + KC_BODY_RPRIME_SC, *acc = b + KC_BODY_ACC_BIAS, *alpha = b + KC_BODY_ALPHA_BIAS;
-            double r_SP_B[3], rho[3], dcm_BS0[9], dcm_BS[9], Q[9], tmp[9], s_thd[3], omega_SB[3];
+            double r_SP_B[3], rho[3], dcm_BS0[9], dcm_BS[9], tmp[9], s_thd[3], omega_SB[3];
             double rp_S[3], rpp_S[3], alpha_SB[3], rpp_Sc[3];
-            const double *X = dcm_BP;
 
             /* Eq. 17: hinge i is fixed in its parent */
             mv3(dcm_BP, R_SP_P(i), r_SP_B);
             for (int k = 0; k < 3; ++k) r_S[k] = r_P[k] + r_SP_B[k];
-            /* [B S_i] = [B P][S_i0 P]^T [S_i0 S_i]; s in B components is [B S_i0] s, as [S_i0 S_i] s = s */
-            if (!is_identity3(DCM_S0P(i))) {
-                mmt3(dcm_BP, DCM_S0P(i), dcm_BS0);
-                X = dcm_BS0;
-            }
-            axis_rotation(S_HAT_S(i), cth[i], sth[i], Q);
-            mm3(X, Q, dcm_BS);
+            /* s in B components is [B S_i0] s, as [S_i0 S_i] s = s */
+            const double *X = body_frame(m, i, dcm_BP, cth[i], sth[i], dcm_BS0, dcm_BS);
             mv3(X, S_HAT_S(i), s);
             mv3(dcm_BS, R_SCS_S(i), rho);                       /* r_{Sc_i/S_i} */
             for (int k = 0; k < 3; ++k) r_Sc[k] = r_S[k] + rho[k];
@@ -298,6 +312,22 @@ static void kinematics(const kc_model *m, double *ws, const double omega_BN_B[3]
                 r_P[k] = r_S[k]; rp_P[k] = rp_S[k]; rpp_P[k] = rpp_S[k];
                 omega_PB[k] = omega_SB[k]; alpha_PB[k] = alpha_SB[k];
             }
+        }
+    }
+}
+
+/* [B S_i] of every body from the angles of the last kinematics call (its cos, sin theta), by the
+ * same products: kinematics keeps no frame in the workspace (that cost every call ~4% at N = 64
+ * in instructions), so a caller that needs them (the loop's loads on bodies) pays for them here */
+static void body_frames(const kc_model *m, const double *ws, double *dcm_BS)
+{
+    const double *cth = KC_TRIG(ws), *sth = cth + N_TOTAL;
+    for (int c = 0; c < N_CHAINS; ++c) {
+        double dcm_BP[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}, dcm_BS0[9];
+        for (int i = CHAIN_OFFSET(c); i < CHAIN_OFFSET(c + 1); ++i) {
+            double *out = dcm_BS + 9 * (size_t)i;
+            body_frame(m, i, dcm_BP, cth[i], sth[i], dcm_BS0, out);
+            memcpy(dcm_BP, out, sizeof dcm_BP);
         }
     }
 }
@@ -928,6 +958,12 @@ int KC_FN(dynamics)(const kc_model *m, double *ws, const double F_B[3], const do
 void KC_FN(energy_momentum)(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3])
 {
     energy_momentum(m, ws, T_rot, H_rot_C_B);
+    KC_CLEAN_UPPER();
+}
+
+void KC_FN(body_frames)(const kc_model *m, const double *ws, double *dcm_BS)
+{
+    body_frames(m, ws, dcm_BS);
     KC_CLEAN_UPPER();
 }
 

@@ -21,6 +21,7 @@ void kc_panel_n1_recursive_kinematics(const kc_model *m, double *ws, const doubl
 void kc_panel_n1_recursive_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
 int kc_panel_n1_recursive_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n1_recursive_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
+void kc_panel_n1_recursive_body_frames(const kc_model *m, const double *ws, double *dcm_BS);
 int kc_panel_n1_recursive_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n1_recursive_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
 void kc_panel_n1_recursive_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
@@ -32,6 +33,7 @@ void kc_panel_n2_recursive_kinematics(const kc_model *m, double *ws, const doubl
 void kc_panel_n2_recursive_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
 int kc_panel_n2_recursive_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n2_recursive_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
+void kc_panel_n2_recursive_body_frames(const kc_model *m, const double *ws, double *dcm_BS);
 int kc_panel_n2_recursive_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n2_recursive_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
 void kc_panel_n2_recursive_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
@@ -43,6 +45,7 @@ void kc_panel_n4_recursive_kinematics(const kc_model *m, double *ws, const doubl
 void kc_panel_n4_recursive_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
 int kc_panel_n4_recursive_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n4_recursive_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
+void kc_panel_n4_recursive_body_frames(const kc_model *m, const double *ws, double *dcm_BS);
 int kc_panel_n4_recursive_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n4_recursive_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
 void kc_panel_n4_recursive_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
@@ -54,6 +57,7 @@ void kc_panel_n1_dense_kinematics(const kc_model *m, double *ws, const double om
 void kc_panel_n1_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
 int kc_panel_n1_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n1_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
+void kc_panel_n1_dense_body_frames(const kc_model *m, const double *ws, double *dcm_BS);
 int kc_panel_n1_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n1_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
 void kc_panel_n1_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
@@ -65,6 +69,7 @@ void kc_panel_n2_dense_kinematics(const kc_model *m, double *ws, const double om
 void kc_panel_n2_dense_mass_props(const kc_model *m, const double *ws, double *m_sc, double c_B[3], double cdot_B[3]);
 int kc_panel_n2_dense_dynamics(const kc_model *m, double *ws, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n2_dense_energy_momentum(const kc_model *m, const double *ws, double *T_rot, double H_rot_C_B[3]);
+void kc_panel_n2_dense_body_frames(const kc_model *m, const double *ws, double *dcm_BS);
 int kc_panel_n2_dense_accelerations(const kc_model *m, double *ws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot);
 void kc_panel_n2_dense_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star);
 void kc_panel_n2_dense_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);

@@ -83,6 +83,10 @@ FUNCTIONS = (
              (MODEL, WS_IN, Arg("double", "T_rot", pointer=True), Arg("double", "H_rot_C_B", 3)),
              "After phase 1: kinetic energy relative to C and angular momentum about C, hub included (Eqs. B1, B2).",
              True),
+    Function("body_frames", "void",
+             (MODEL, WS_IN, Arg("double", "dcm_BS", pointer=True)),
+             "After phase 1: [B S_i] of every body (9 n_total doubles, row-major; Eq. 17's frames), for"
+             " loads given in a body's frame.", True),
     Function("accelerations", "int",
              (MODEL, WS, Arg("const double", "omega_BN_B", 3), Arg("const double", "theta", pointer=True),
               Arg("const double", "theta_dot", pointer=True), Arg("const double", "F_B", 3),

@@ -150,7 +150,7 @@ def test_each_exported_kernel_function_returns_clean(probe, name, solver):
     ws = np.zeros(k.workspace_doubles())
     w, th, thd, u, F, L = (np.ascontiguousarray(st[key], dtype=float)
                            for key in ("omega", "theta", "theta_dot", "u", "F_B", "L_B"))
-    out = np.zeros(64 + n * n + 14 * n)      # every output, in disjoint slices
+    out = np.zeros(64 + n * n + 23 * n)      # every output, in disjoint slices
     o = lambda k0: out.ctypes.data + 8 * k0
     p = lambda a: a.ctypes.data
     m = k.model_ptr()
@@ -160,6 +160,7 @@ def test_each_exported_kernel_function_returns_clean(probe, name, solver):
         "mass_props": [m, p(ws), o(0), o(1), o(4)],
         "dynamics": [m, p(ws), p(F), p(L), p(u), o(0), o(3), o(64)],
         "energy_momentum": [m, p(ws), o(0), o(1)],
+        "body_frames": [m, p(ws), o(64 + n * n + 14 * n)],
         "accelerations": [m, p(ws), p(w), p(th), p(thd), p(F), p(L), p(u), o(0), o(3), o(64)],
         "effector_terms": [m, p(ws), 0, o(64), o(64 + n * n)],
         "effector_solution": [m, p(ws), 0, o(64 + n * n + 7 * n)],

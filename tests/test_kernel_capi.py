@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from kanechain.derivation.model import chain_frames
 from kanechain.generated import _kernels
 from kanechain.generated._kernels import Kernel
 from .support.kernels import SOLVERS, random_model, random_state
@@ -32,6 +33,7 @@ class KcApi(ctypes.Structure):
         ("mass_props", ctypes.CFUNCTYPE(None, P, D, D, D, D)),
         ("dynamics", ctypes.CFUNCTYPE(ctypes.c_int, P, D, D, D, D, D, D, D)),
         ("energy_momentum", ctypes.CFUNCTYPE(None, P, D, D, D)),
+        ("body_frames", ctypes.CFUNCTYPE(None, P, D, D)),
     ]
 
 
@@ -75,6 +77,16 @@ def test_capsule_table_matches_python_methods(solver):
     e = k.energy_momentum(s["omega"], s["theta"], s["theta_dot"])
     assert m_sc[0] == e[0] and np.array_equal(c, e[1]) and np.array_equal(cdot, e[2])
     assert T[0] == e[3] and np.array_equal(H, e[4])
+
+    # [B S_i] of every body after phase 1, against the chain's forward pass in NumPy
+    frames = np.empty((n, 3, 3))
+    api.body_frames(mp, ptr(ws), ptr(frames))
+    lo = 0
+    for ch in model.chains:
+        ref = chain_frames(ch, s["theta"][lo:lo + ch.n]).dcm_BS
+        assert np.abs(frames[lo:lo + ch.n] - ref).max() < 1e-14
+        lo += ch.n
+    assert np.array_equal(k.body_frames(s["theta"]), frames)
 
 
 def test_output_arrays_are_filled_in_place():
