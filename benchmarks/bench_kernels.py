@@ -48,8 +48,15 @@ Implementations (``impl`` in results.json, benchmark ``kernel-eval``):
   (fewer samples: it is seconds per call at N = 64).
 
 Timing: a sample is a run of back-to-back calls lasting at least
-``--min-sample-us``; the figure is the median over ``--samples`` samples of
-ns per call (benchmarks/cpp/timing.h, and the same scheme in Python).
+``--min-sample-us``; a timing is the median over ``--samples`` samples of ns
+per call (benchmarks/cpp/timing.h, and the same scheme in Python).  Every
+implementation is timed once per round, in ``--rounds`` rounds one after
+another (a fresh process each time), and its figure is the median over the
+rounds; its ratio to the fastest Pinocchio variant is the median over rounds of
+each round's own ratio (combine_rounds).  Why: a process's speed on this
+shared machine drifts by up to 40% over seconds, and timed once (one ~50 ms
+window each) an implementation got whichever spell it fell into; the C loop
+once came out slower than the same kernel called from Python.
 
 Agreement: every implementation's accelerations are compared with the C++
 ``pinocchio-aba`` output at the same state, max |difference| / max |value|
@@ -274,6 +281,37 @@ def pin_impl(lib: str, convention: str, forces: str) -> str:
             + ("-tau" if forces == "tau" else ""))
 
 
+def _scalar(t: dict, key: str) -> float:
+    return float(np.ravel(t[key])[0])
+
+
+def combine_rounds(rounds: list[dict]) -> dict:
+    """impl -> (row figures, accelerations) from the rounds' timings (each round: impl ->
+    (timing, accelerations)).  ns_per_eval and the quartiles are medians over the rounds of
+    each round's figures; ratio_to_fastest_pinocchio is the median over rounds of the ratio to
+    that round's fastest Pinocchio variant, so the two sides of a ratio are timed seconds
+    apart; ratio_range is the rounds' smallest and largest ratio.  The accelerations are
+    those of the last round an impl ran in."""
+    fastest = [min(_scalar(t, "median_ns") for impl, (t, _) in timed.items() if impl.startswith("pinocchio-aba"))
+               for timed in rounds]
+    out = {}
+    for impl in dict.fromkeys(i for timed in rounds for i in timed):
+        ran = [(timed[impl][0], f) for timed, f in zip(rounds, fastest) if impl in timed]
+        per = [t for t, _ in ran]
+        ratios = [_scalar(t, "median_ns") / f for t, f in ran]
+        row = dict(ns_per_eval=float(np.median([_scalar(t, "median_ns") for t in per])),
+                   q1_ns=float(np.median([_scalar(t, "q1_ns") for t in per])),
+                   q3_ns=float(np.median([_scalar(t, "q3_ns") for t in per])),
+                   samples=int(sum(_scalar(t, "samples") for t in per)), rounds=len(per),
+                   round_ns=[_scalar(t, "median_ns") for t in per],
+                   ratio_to_fastest_pinocchio=float(np.median(ratios)),
+                   ratio_range=[min(ratios), max(ratios)])
+        if "python_loop_floor_ns" in per[0]:
+            row["python_loop_floor_ns"] = float(np.median([t["python_loop_floor_ns"] for t in per]))
+        out[impl] = (row, next(timed[impl][1] for timed in reversed(rounds) if impl in timed))
+    return out
+
+
 def bench_size(n: int, exes: dict, args) -> list[dict]:
     from tests.support.pinocchio_model import dump_text, kanechain_accelerations, pinocchio_inputs, to_pinocchio
 
@@ -286,40 +324,42 @@ def bench_size(n: int, exes: dict, args) -> list[dict]:
     pin_file.write_text(dump_text(pm, inputs))
     kc_file.write_text(kc_input_text(model, st))
     min_ns = args.min_sample_us * 1e3
-    timed = {}  # impl -> (timing dict, accelerations)
 
+    # every timing program and Python peer once per round, the rounds one after another: a slow
+    # spell of the shared machine (seconds long, up to 40% here) then falls into one round of
+    # every implementation instead of into all the samples of one
+    timers = {}  # impl -> (command, its accelerations from the program's output)
     for lib, convention, forces in PIN_VARIANTS:
-        r = run_timer([exes[lib], pin_file, args.samples, min_ns, convention, forces])
-        timed[pin_impl(lib, convention, forces)] = (r, kanechain_accelerations(r["ddq"], inputs.v))
+        timers[pin_impl(lib, convention, forces)] = (
+            [exes[lib], pin_file, args.samples, min_ns, convention, forces],
+            lambda r: kanechain_accelerations(r["ddq"], inputs.v))
     kernels = [("kc", "kanechain-c-recursive", "0"), ("kc", "kanechain-c-dense", "1")]
     kernels += [("kc", impl, name) for name, (size, impl, _) in exes.get("specials", {}).items() if size == n]
     if "kc_no_avx512" in exes:
         kernels.append(("kc_no_avx512", "kanechain-c-recursive-no-avx512", "0"))
     for exe, impl, solver in kernels:
         if exe in exes:
-            r = run_timer([exes[exe], kc_file, solver, args.samples, min_ns])
-            timed[impl] = (r, (r["rddot"], r["omegadot"], r["theta_ddot"]))
-    peers = ["kanechain", "pinocchio"] + (["reference"] if n <= args.numpy_max_n else [])
-    for peer in peers:
-        timed.update(run_python_peer(peer, n, args))
+            timers[impl] = ([exes[exe], kc_file, solver, args.samples, min_ns],
+                            lambda r: (r["rddot"], r["omegadot"], r["theta_ddot"]))
+    rounds = []  # per round: impl -> (timing dict, accelerations)
+    for k in range(args.rounds):
+        timed = {impl: (r, acc(r)) for impl, (cmd, acc) in timers.items() for r in [run_timer(cmd)]}
+        # the NumPy reference takes up to seconds a call: timed in the first round only
+        peers = ["kanechain", "pinocchio"] + (["reference"] if n <= args.numpy_max_n and k == 0 else [])
+        for peer in peers:
+            timed.update(run_python_peer(peer, n, args))
+        rounds.append(timed)
 
-    base_acc = timed["pinocchio-aba"][1]
-    fastest = min(float(np.ravel(t["median_ns"])[0]) for impl, (t, _) in timed.items()
-                  if impl.startswith("pinocchio-aba"))
+    base_acc = rounds[-1]["pinocchio-aba"][1]
     rows, bad = [], []
-    for impl, (t, acc) in timed.items():
+    for impl, (t, acc) in combine_rounds(rounds).items():
         diff = rel_diff(acc, base_acc)
         if diff > AGREE_TOL:
             bad.append(f"{impl}: {diff:.2e}")
-        med = float(np.ravel(t["median_ns"])[0])
-        row = dict(benchmark=BENCHMARK, impl=impl, n=n, ns_per_eval=med,
-                   q1_ns=float(np.ravel(t["q1_ns"])[0]), q3_ns=float(np.ravel(t["q3_ns"])[0]),
-                   samples=int(np.ravel(t["samples"])[0]), ratio_to_fastest_pinocchio=med / fastest,
-                   rel_diff_vs_pinocchio_aba=diff)
-        if "python_loop_floor_ns" in t:
-            row["python_loop_floor_ns"] = t["python_loop_floor_ns"]
-        rows.append(row)
-        print(f"N = {n:2d}  {impl:32s} {med:12.1f} ns  {med / fastest:6.2f}x  diff {diff:.1e}", flush=True)
+        rows.append(dict(benchmark=BENCHMARK, impl=impl, n=n, rel_diff_vs_pinocchio_aba=diff, **t))
+        lo, hi = t["ratio_range"]
+        print(f"N = {n:2d}  {impl:32s} {t['ns_per_eval']:12.1f} ns  {t['ratio_to_fastest_pinocchio']:6.2f}x "
+              f"(rounds {lo:.2f}-{hi:.2f})  diff {diff:.1e}", flush=True)
     if bad:
         raise RuntimeError(f"N = {n}: accelerations disagree with Pinocchio beyond {AGREE_TOL:g}: "
                            + "; ".join(bad))
@@ -329,7 +369,9 @@ def bench_size(n: int, exes: dict, args) -> list[dict]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="kanechain kernels against Pinocchio's aba")
     ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
-    ap.add_argument("--samples", type=int, default=101, help="samples per timing (median)")
+    ap.add_argument("--samples", type=int, default=101, help="samples per timing of one round (median)")
+    ap.add_argument("--rounds", type=int, default=5,
+                    help="interleaved rounds, every implementation timed once in each (median over rounds)")
     ap.add_argument("--min-sample-us", type=float, default=500.0, help="minimum length of one sample")
     ap.add_argument("--numpy-max-n", type=int, default=64)
     ap.add_argument("--numpy-budget-s", type=float, default=10.0, help="time for the reference per N")
@@ -339,6 +381,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.quick:
         args.samples, args.min_sample_us, args.numpy_max_n, args.numpy_budget_s = 5, 50.0, 16, 0.5
+        args.rounds = 2
 
     exes = {"pin": build_pinocchio(wheel_lib=False), "pin_wheel": build_pinocchio(wheel_lib=True)}
     exes["specials"] = special_kernels()

@@ -66,7 +66,8 @@ def kernel_section(rows: list[dict]) -> list[str]:
            "One chain of N flexible-panel subpanels on the paper's hub "
            "(`tests/support/kernel_chain.py`), random state; median ns per evaluation, and in "
            "parentheses the ratio to the fastest Pinocchio C++ `aba` variant of the same N "
-           "(next table). `benchmarks/bench_kernels.py` describes each implementation.", "",
+           "(next table), the median over interleaved rounds of each round's ratio. "
+           "`benchmarks/bench_kernels.py` describes each implementation.", "",
            "| N | fastest Pinocchio | " + " | ".join(cols) + " | max rel. diff vs Pinocchio |",
            "|---:|---|" + "---:|" * (len(cols) + 1)]
     for n in sorted(by):
@@ -76,7 +77,7 @@ def kernel_section(rows: list[dict]) -> list[str]:
         cells = [f"`{best[0]}` {_ns(best[1])}"]
         for c in cols:
             r = by[n].get(c)
-            cells.append("" if r is None else f"{_ns(r['ns_per_eval'])} ({r['ns_per_eval'] / best[1]:.2f}x)")
+            cells.append("" if r is None else f"{_ns(r['ns_per_eval'])} ({row_ratio(r, best[1]):.2f}x)")
         worst = max(r.get("rel_diff_vs_pinocchio_aba", 0.0) for r in by[n].values())
         out.append(f"| {n} | " + " | ".join(cells) + f" | {worst:.1e} |")
     pins = sorted({r["impl"] for r in rows if r["impl"].startswith(PINOCCHIO)})
@@ -90,10 +91,16 @@ def kernel_section(rows: list[dict]) -> list[str]:
     return out
 
 
+def row_ratio(r: dict, fastest_ns: float) -> float:
+    """The ratio bench_kernels measured (the median of each round's ratio to that round's
+    fastest Pinocchio), else, for rows from before it did, the ratio of the figures."""
+    return r.get("ratio_to_fastest_pinocchio", r["ns_per_eval"] / fastest_ns)
+
+
 def ratio_to_fastest(row: dict, impl: str) -> float | None:
     best = fastest_pinocchio(row)
     r = row.get(impl)
-    return None if best is None or r is None else r["ns_per_eval"] / best[1]
+    return None if best is None or r is None else row_ratio(r, best[1])
 
 
 def target_lines(by) -> list[str]:

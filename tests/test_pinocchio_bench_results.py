@@ -86,3 +86,26 @@ def test_report_ratios_and_targets(tmp_path):
     assert "recursive: worst ratio 0.60x (misses <= 0.35x)" in md
     assert "dense, N <= 16: worst ratio 0.70x (misses <= 0.6x)" in md
     assert "### rk4-step" in md and "basilisk-run" in md
+
+
+def test_rounds_pair_each_ratio_with_its_own_round(tmp_path):
+    """bench_kernels.combine_rounds: a slow spell in one round moves every implementation timed
+    in it, so the ratio is the median of each round's own ratio, and the report shows it."""
+    code = ("import json; from benchmarks.bench_kernels import combine_rounds; "
+            "t = lambda ns: dict(median_ns=ns, q1_ns=ns, q3_ns=ns, samples=3); "
+            "rounds = [{'pinocchio-aba': (t(1000.0), 0), 'pinocchio-aba-world': (t(900.0), 0), 'kc': (t(300.0), 1)}, "
+            "{'pinocchio-aba': (t(1500.0), 0), 'pinocchio-aba-world': (t(1400.0), 0), 'kc': (t(450.0), 2)}, "
+            "{'pinocchio-aba': (t(1000.0), 0), 'pinocchio-aba-world': (t(1100.0), 0), 'kc': (t(310.0), 3)}]; "
+            "print(json.dumps({k: v for k, v in combine_rounds(rounds).items()}))")
+    out = json.loads(subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True,
+                                    text=True).stdout)
+    row, acc = out["kc"]
+    assert acc == 3 and row["rounds"] == 3 and row["samples"] == 9
+    assert row["ns_per_eval"] == 310.0 and row["round_ns"] == [300.0, 450.0, 310.0]
+    # rounds' ratios 300/900, 450/1400, 310/1000; the medians' ratio would be 310/1000
+    assert abs(row["ratio_to_fastest_pinocchio"] - 450.0 / 1400.0) < 1e-15
+    assert abs(row["ratio_range"][0] - 0.31) < 1e-15 and abs(row["ratio_range"][1] - 1 / 3) < 1e-15
+    path = tmp_path / "results.json"
+    merge_rows([dict(kernel_row("pinocchio-aba", 1, 1000.0), ratio_to_fastest_pinocchio=1.0),
+                dict(kernel_row("kanechain-c-recursive", 1, 310.0), ratio_to_fastest_pinocchio=0.31)], path)
+    assert "| 1 | `pinocchio-aba` 1000 ns | 310 ns (0.31x) |" in render(path)

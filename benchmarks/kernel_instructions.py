@@ -1,0 +1,57 @@
+"""Instructions per kernel evaluation, counted by valgrind's callgrind: the repeatable
+before/after figure for kernel work on a loaded machine (wall-clock timings are not).
+
+    python -m benchmarks.kernel_instructions                    # recursive, N = 1, 2, ..., 64
+    python -m benchmarks.kernel_instructions --solver 1 --sizes 64
+
+The C timing program of benchmarks/bench_kernels.py (the general kernel, the benchmark's
+chain and state) is built with C_FLAGS and ``-march=x86-64-v3`` added (AVX2 and FMA:
+valgrind cannot run AVX-512 code, so this counts the code an AVX2 machine runs, not what
+``make bench`` times on an AVX-512 one) and run under callgrind with one timed call after
+its warm-up; the count is the inclusive instructions of every ``kc_accelerations`` call
+divided by their number.  The same inputs every call: the count is exact and repeatable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from tests.support.kernel_chain import SIZES, chain_model, chain_state
+from .bench_kernels import BUILD, build_kernel, kc_input_text
+
+# kc_time (benchmarks/cpp/timing.h) with SAMPLES = 1 and MIN_SAMPLE_NS = 0: 100 warm-up calls,
+# one calibration call, one timed sample of one call; then kc_kernel_bench.c's own call
+CALLS = 100 + 1 + 1 + 1
+
+
+def instructions(exe: Path, model_file: Path, solver: str) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "callgrind.out"
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                        "--toggle-collect=kc_accelerations", str(exe), str(model_file), solver, "1", "0"],
+                       check=True, capture_output=True)
+        total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
+    return int(total.group(1)) / CALLS
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description="callgrind instructions per kc_accelerations call")
+    ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    ap.add_argument("--solver", default="0", choices=("0", "1"), help="0 recursive (default), 1 dense")
+    args = ap.parse_args(argv)
+    exe = build_kernel({}, ["-march=x86-64-v3"], "kc_kernel_bench_x86_64_v3")
+    for n in args.sizes:
+        model_file = BUILD / f"kanechain_n{n}.txt"
+        model_file.write_text(kc_input_text(chain_model(n), chain_state(n)))
+        ins = instructions(exe, model_file, args.solver)
+        print(f"N = {n:2d}  {ins:10.0f} instructions per call  {ins / n:7.0f} per body", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
