@@ -150,6 +150,57 @@ static inline void add_parallel_axis3(double k, const double a[3], double O[9])
     O[0] += k * a2; O[4] += k * a2; O[8] += k * a2;
 }
 
+/* ---- 3-vectors in 4-wide vectors (GCC/Clang vector extensions) ----
+ * A kc_v4 holds x, y, z in lanes 0-2; lane 3 is 0 or whatever the lane-wise arithmetic makes of
+ * zeros, and never read.  One vector operation does the work of three scalar ones, where gcc
+ * leaves most of the scalar 3-vector code of the sweeps unvectorized (one AVX register on AVX2,
+ * two SSE2 ones without). */
+typedef double kc_v4 __attribute__((vector_size(32)));
+#if defined(__GNUC__) && !defined(__clang__)
+/* without AVX gcc warns that passing a kc_v4 by value has another ABI: only static functions
+ * take or return one, so no call between translation units ever does */
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+#define V4_SWZ(v, a, b, c) __builtin_shufflevector((v), (v), a, b, c, 3)
+
+static inline kc_v4 v4_ld3(const double p[3]) { return (kc_v4){p[0], p[1], p[2], 0.0}; }
+
+static inline void v4_st3(double p[3], kc_v4 v) { p[0] = v[0]; p[1] = v[1]; p[2] = v[2]; }
+
+static inline kc_v4 v4_splat(double x) { return (kc_v4){x, x, x, x}; }
+
+/* lane k of v in every lane */
+static inline kc_v4 v4_lane(kc_v4 v, int k) { return v4_splat(v[k]); }
+
+static inline double v4_dot(kc_v4 a, kc_v4 b)
+{
+    const kc_v4 p = a * b;
+    return p[0] + p[1] + p[2];
+}
+
+/* a x b, from (a * b.yzx - a.yzx * b) = (z, x, y) */
+static inline kc_v4 v4_cross(kc_v4 a, kc_v4 b)
+{
+    const kc_v4 t = a * V4_SWZ(b, 1, 2, 0) - V4_SWZ(a, 1, 2, 0) * b;
+    return V4_SWZ(t, 1, 2, 0);
+}
+
+/* sum_k x_k A[k]: M x for a symmetric M held as rows A[0..2] (= its columns), or A^T x */
+static inline kc_v4 v4_rows_times(const kc_v4 A[3], kc_v4 x)
+{
+    return A[0] * v4_lane(x, 0) + A[1] * v4_lane(x, 1) + A[2] * v4_lane(x, 2);
+}
+
+/* the rows of A^T from the rows of A */
+static inline void v4_transpose(const kc_v4 A[3], kc_v4 T[3])
+{
+    const kc_v4 lo = __builtin_shufflevector(A[0], A[1], 0, 4, 2, 6);   /* a0 b0 a2 b2 */
+    const kc_v4 hi = __builtin_shufflevector(A[0], A[1], 1, 5, 3, 7);   /* a1 b1 a3 b3 */
+    T[0] = __builtin_shufflevector(lo, A[2], 0, 1, 4, 7);
+    T[1] = __builtin_shufflevector(hi, A[2], 0, 1, 5, 7);
+    T[2] = __builtin_shufflevector(lo, A[2], 2, 3, 6, 7);
+}
+
 /* ==== phase 1: kinematics, Eqs. 17-30 ==== */
 
 /* cos and sin of n angles at once (c[i], s[i]): Cody-Waite reduction by pi/2 in three parts and
@@ -391,17 +442,23 @@ static void hub_rigid_terms(const kc_model *m, const double w[3], double J[9], d
 }
 
 /* Inertia force (f = m a) and moment about the hinge (n) of body i at zero hub and hinge
- * accelerations: the velocity-product terms of Eqs. 51, 56, 57 of one body */
-static inline void body_bias(const kc_model *m, const double *b, int i, const double rho[3], double n[3], double f[3])
+ * accelerations: the velocity-product terms of Eqs. 51, 56, 57 of one body.  I holds the rows of
+ * its (symmetric) inertia [I_Sc] */
+static inline void body_bias(const kc_model *m, const double *b, int i, const kc_v4 I[3], kc_v4 rho, kc_v4 *n,
+                             kc_v4 *f)
 {
-    const double mi = MASS(i), *I = b + KC_BODY_I_SC, *wSN = b + KC_BODY_OMEGA_SN;
-    const double *acc = b + KC_BODY_ACC_BIAS;
-    double Iw[3], Ia[3];
-    mv3(I, wSN, Iw);
-    mv3(I, b + KC_BODY_ALPHA_BIAS, Ia);
-    cross3(wSN, Iw, n);
-    for (int k = 0; k < 3; ++k) { n[k] += Ia[k]; f[k] = mi * acc[k]; }
-    add_cross3(mi, rho, acc, n);
+    const double mi = MASS(i);
+    const kc_v4 wSN = v4_ld3(b + KC_BODY_OMEGA_SN), acc = v4_ld3(b + KC_BODY_ACC_BIAS);
+    const kc_v4 Iw = v4_rows_times(I, wSN), Ia = v4_rows_times(I, v4_ld3(b + KC_BODY_ALPHA_BIAS));
+    *f = acc * mi;
+    *n = v4_cross(wSN, Iw) + Ia + v4_cross(rho, *f);
+}
+
+/* the rows of [I_Sc] of body i */
+static inline void body_inertia_rows(const double *b, kc_v4 I[3])
+{
+    const double *Ii = b + KC_BODY_I_SC;
+    I[0] = v4_ld3(Ii); I[1] = v4_ld3(Ii + 3); I[2] = v4_ld3(Ii + 6);
 }
 
 /* ==== recursive solve of Eq. 12: articulated-body inward sweep, hub held fixed ==== */
@@ -409,57 +466,59 @@ static inline void body_bias(const kc_model *m, const double *b, int i, const do
 /* An articulated inertia about a point P, in [moment about P; force] = [[J, H], [H^T, M]]
  * [omegadot; a_P] + [n; f], moved to the point Q with r = r_{P/Q}:
  * H_Q = H + [r~]M, J_Q = J - H[r~] + [r~]H^T - [r~]M[r~] = J - H_Q[r~] - (H[r~])^T, n_Q = n + r x f
- * (J and M symmetric) */
-static void shift_articulated(double J[9], double H[9], const double M[9], double n[3], const double f[3],
-                              const double r[3])
+ * (J and M symmetric).  Matrices as their rows: row k of X[r~] is X_k x r, and row k of [r~]M
+ * is sum_j [r~]_kj M_j. */
+static inline void shift_articulated(kc_v4 J[3], kc_v4 H[3], const kc_v4 M[3], kc_v4 *n, kc_v4 f, kc_v4 r)
 {
-    double K[9], KQ[9];
-    for (int row = 0; row < 3; ++row)
-        cross3(H + 3 * row, r, K + 3 * row);            /* row of H [r~] */
-    for (int col = 0; col < 3; ++col) {
-        const double mc[3] = {M[col], M[3 + col], M[6 + col]};
-        double rm[3];
-        cross3(r, mc, rm);                              /* column of [r~] M */
-        for (int row = 0; row < 3; ++row) H[3 * row + col] += rm[row];
-    }
-    for (int row = 0; row < 3; ++row)
-        cross3(H + 3 * row, r, KQ + 3 * row);           /* row of H_Q [r~] */
-    for (int row = 0; row < 3; ++row)
-        for (int col = row; col < 3; ++col) {
-            const double x = J[3 * row + col] - KQ[3 * row + col] - K[3 * col + row];
-            J[3 * row + col] = x;
-            J[3 * col + row] = x;
-        }
-    add_cross3(1.0, r, f, n);
+    const kc_v4 rx = v4_lane(r, 0), ry = v4_lane(r, 1), rz = v4_lane(r, 2);
+    kc_v4 K[3], KT[3];
+    for (int k = 0; k < 3; ++k) K[k] = v4_cross(H[k], r);         /* H [r~] */
+    v4_transpose(K, KT);
+    H[0] += M[2] * ry - M[1] * rz;                              /* [r~] rows: (0, -z, y), */
+    H[1] += M[0] * rz - M[2] * rx;                              /* (z, 0, -x), (-y, x, 0) */
+    H[2] += M[1] * rx - M[0] * ry;
+    for (int k = 0; k < 3; ++k) J[k] -= v4_cross(H[k], r) + KT[k];
+    *n += v4_cross(r, f);
 }
+
+static const kc_v4 KC_E[3] = { {1.0, 0.0, 0.0, 0.0}, {0.0, 1.0, 0.0, 0.0}, {0.0, 0.0, 1.0, 0.0} };
 
 /* Inward sweep over one chain: per hinge U_i, 1/D_i, e_i into the workspace; adds the
  * chain's articulated inertia and bias, moved to B, into the hub's (J0, H0, M0, n0, f0). */
 static int chain_articulated(const kc_model *m, double *ws, int c, double J0[9], double H0[9],
                              double M0[9], double n0[3], double f0[3])
 {
-    double J[9] = {0}, H[9] = {0}, M[9] = {0}, n[3] = {0}, f[3] = {0};
+    kc_v4 J[3] = { {0} }, H[3] = { {0} }, M[3] = { {0} }, n = {0}, f = {0};
     const int first = CHAIN_OFFSET(c);
     KC_UNROLL
     for (int i = CHAIN_OFFSET(c + 1) - 1; i >= first; --i) {
         double *b = KC_BODY(ws, i);
-        const double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *r_Sc = b + KC_BODY_R_SC;
-        const double mi = MASS(i), *I = b + KC_BODY_I_SC;
-        double rho[3], nb[3], fb[3], r[3];
-        double *U = b + KC_BODY_ART_U;
-        for (int k = 0; k < 3; ++k) rho[k] = r_Sc[k] - r_S[k];
-        /* body i itself, rigid, about its hinge: [I_Sc] - m [rho~][rho~], m [rho~], m */
-        for (int k = 0; k < 9; ++k) J[k] += I[k];
-        add_parallel_axis3(mi, rho, J);
-        add_tilde3(mi, rho, H);
-        M[0] += mi; M[4] += mi; M[8] += mi;
-        body_bias(m, b, i, rho, nb, fb);
-        for (int k = 0; k < 3; ++k) { n[k] += nb[k]; f[k] += fb[k]; }
-        /* hinge i: U = [I^A] (s; 0), D = s . U_ang, e = u - s . n */
-        mv3(J, s, U);
-        mtv3(H, s, U + 3);
+        const kc_v4 s = v4_ld3(b + KC_BODY_S), r_S = v4_ld3(b + KC_BODY_R_S);
+        const kc_v4 rho = v4_ld3(b + KC_BODY_R_SC) - r_S;
+        const double mi = MASS(i);
+        kc_v4 I[3], nb, fb, r;
+        body_inertia_rows(b, I);
+        /* body i itself, rigid, about its hinge: [I_Sc] - m [rho~][rho~] = [I_Sc] + m (|rho|^2 I -
+         * rho rho^T), m [rho~] (rows (0, -z, y), (z, 0, -x), (-y, x, 0)), m */
         {
-            const double D = dot3(s, U), e = b[KC_BODY_U] - dot3(s, n);
+            const kc_v4 mrho = rho * mi, mr2 = v4_splat(mi * v4_dot(rho, rho));
+            for (int k = 0; k < 3; ++k) {
+                J[k] += I[k] + KC_E[k] * mr2 - rho * v4_lane(mrho, k);
+                M[k] += KC_E[k] * mi;
+            }
+            H[0] += V4_SWZ(mrho, 2, 2, 1) * (kc_v4){0.0, -1.0, 1.0, 0.0};
+            H[1] += V4_SWZ(mrho, 2, 2, 0) * (kc_v4){1.0, 0.0, -1.0, 0.0};
+            H[2] += V4_SWZ(mrho, 1, 0, 0) * (kc_v4){-1.0, 1.0, 0.0, 0.0};
+        }
+        body_bias(m, b, i, I, rho, &nb, &fb);
+        n += nb;
+        f += fb;
+        /* hinge i: U = [I^A] (s; 0) = (J s; H^T s), D = s . U_ang, e = u - s . n */
+        {
+            const kc_v4 Ua = v4_rows_times(J, s), Ul = v4_rows_times(H, s);
+            const double D = v4_dot(s, Ua), e = b[KC_BODY_U] - v4_dot(s, n);
+            v4_st3(b + KC_BODY_ART_U, Ua);
+            v4_st3(b + KC_BODY_ART_U + 3, Ul);
             b[KC_BODY_ART_E] = e;
             if (LOCKED(i)) {
                 /* a locked hinge is a rigid joint: the articulated inertia passes on whole */
@@ -467,24 +526,30 @@ static int chain_articulated(const kc_model *m, double *ws, int c, double J0[9],
             } else {
                 if (!(D > 0.0)) return 1;
                 const double Dinv = 1.0 / D;
+                const kc_v4 Wa = Ua * Dinv, Wl = Ul * Dinv;
                 b[KC_BODY_ART_DINV] = Dinv;
-                add_outer3(-Dinv, U, U, J);
-                add_outer3(-Dinv, U, U + 3, H);
-                add_outer3(-Dinv, U + 3, U + 3, M);
-                for (int k = 0; k < 3; ++k) { n[k] += U[k] * e * Dinv; f[k] += U[3 + k] * e * Dinv; }
+                for (int k = 0; k < 3; ++k) {
+                    J[k] -= Ua * v4_lane(Wa, k);
+                    H[k] -= Ul * v4_lane(Wa, k);
+                    M[k] -= Ul * v4_lane(Wl, k);
+                }
+                n += Wa * e;
+                f += Wl * e;
             }
         }
         /* to the parent's hinge, or to B for the first body */
-        if (i > first) {
-            const double *r_Sp = KC_BODY(ws, i - 1) + KC_BODY_R_S;
-            for (int k = 0; k < 3; ++k) r[k] = r_S[k] - r_Sp[k];
-        } else {
-            for (int k = 0; k < 3; ++k) r[k] = r_S[k];
-        }
-        shift_articulated(J, H, M, n, f, r);
+        r = i > first ? r_S - v4_ld3(KC_BODY(ws, i - 1) + KC_BODY_R_S) : r_S;
+        shift_articulated(J, H, M, &n, f, r);
     }
-    for (int k = 0; k < 9; ++k) { J0[k] += J[k]; H0[k] += H[k]; M0[k] += M[k]; }
-    for (int k = 0; k < 3; ++k) { n0[k] += n[k]; f0[k] += f[k]; }
+    for (int k = 0; k < 3; ++k) {
+        for (int j = 0; j < 3; ++j) {
+            J0[3 * k + j] += J[k][j];
+            H0[3 * k + j] += H[k][j];
+            M0[3 * k + j] += M[k][j];
+        }
+        n0[k] += n[k];
+        f0[k] += f[k];
+    }
     return 0;
 }
 
@@ -493,22 +558,23 @@ static int chain_articulated(const kc_model *m, double *ws, int c, double J0[9],
 static void chain_outward(const kc_model *m, const double *ws, int c, const double omegadot[3],
                           const double rddot[3], int bias, double *theta_ddot, int stride)
 {
-    double al[3], a[3], r_P[3] = {0.0, 0.0, 0.0};   /* angular acceleration, acceleration of the hinge */
-    memcpy(al, omegadot, sizeof al);
-    memcpy(a, rddot, sizeof a);
+    /* angular acceleration, acceleration of the hinge point, the previous hinge point */
+    kc_v4 al = v4_ld3(omegadot), a = v4_ld3(rddot), r_P = {0};
     KC_UNROLL
     for (int i = CHAIN_OFFSET(c), j = 0; i < CHAIN_OFFSET(c + 1); ++i, ++j) {
         const double *b = KC_BODY(ws, i);
-        const double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *U = b + KC_BODY_ART_U;
-        double r[3], thdd;
-        for (int k = 0; k < 3; ++k) r[k] = r_S[k] - r_P[k];
-        add_cross3(1.0, al, r, a);      /* a_{S_i} = a_{S_{i-1}} + alpha x r_{S_i/S_{i-1}} */
+        const kc_v4 r_S = v4_ld3(b + KC_BODY_R_S);
+        double thdd;
+        a += v4_cross(al, r_S - r_P);   /* a_{S_i} = a_{S_{i-1}} + alpha x r_{S_i/S_{i-1}} */
         if (LOCKED(i)) {
             thdd = 0.0;
         } else {
-            thdd = ((bias ? b[KC_BODY_ART_E] : 0.0) - dot3(U, al) - dot3(U + 3, a)) * b[KC_BODY_ART_DINV];
+            const kc_v4 Ua = v4_ld3(b + KC_BODY_ART_U), Ul = v4_ld3(b + KC_BODY_ART_U + 3);
+            const kc_v4 p = Ua * al + Ul * a;
+            thdd = ((bias ? b[KC_BODY_ART_E] : 0.0) - (p[0] + p[1] + p[2])) * b[KC_BODY_ART_DINV];
         }
-        for (int k = 0; k < 3; ++k) { al[k] += s[k] * thdd; r_P[k] = r_S[k]; }
+        al += v4_ld3(b + KC_BODY_S) * thdd;
+        r_P = r_S;
         theta_ddot[(size_t)j * stride] = thdd;
     }
 }
@@ -531,7 +597,7 @@ static void chain_composite(const kc_model *m, double *ws, int c, double *abc, s
         const double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *r_Sc = b + KC_BODY_R_SC;
         const double mi = MASS(i), *I = b + KC_BODY_I_SC;
         double *g = b + KC_BODY_G, *hr = b + KC_BODY_H, *q = b + KC_BODY_Q;
-        double rho[3], nb[3], fb[3];
+        double rho[3];
         if (i < last) {
             /* move the composite of bodies i+1..N from S_{i+1} to S_i, d = r_{S_{i+1}/S_i}:
              * J -= d h^T + h d^T - 2 (h.d) I + m (d d^T - |d|^2 I),  h += m d,  N += d x F */
@@ -551,8 +617,12 @@ static void chain_composite(const kc_model *m, double *ws, int c, double *abc, s
         for (int k = 0; k < 3; ++k) h[k] += mi * rho[k];
         for (int k = 0; k < 9; ++k) J[k] += I[k];
         add_parallel_axis3(mi, rho, J);
-        body_bias(m, b, i, rho, nb, fb);
-        for (int k = 0; k < 3; ++k) { N[k] += nb[k]; F[k] += fb[k]; }
+        {
+            kc_v4 Iv[3], nb, fb;
+            body_inertia_rows(b, Iv);
+            body_bias(m, b, i, Iv, v4_ld3(rho), &nb, &fb);
+            for (int k = 0; k < 3; ++k) { N[k] += nb[k]; F[k] += fb[k]; }
+        }
         /* Eqs. 49, 50: A*_i = -s_i^T sum m_j [r~_{Sc_j/S_i}] = -(s_i x h)^T,
          * B*_i = -((J_i - [r_S~][h~]) s_i)^T */
         cross3(s, h, g);
