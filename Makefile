@@ -22,14 +22,17 @@ COMPILED := pyproject.toml setup.py templates/build.py $(shell find runtime gene
 
 # What a run needs and nothing else (pyproject.toml's dependencies), as a
 # user installs it (a plain, not editable, install): make demo.
+# --no-compile: pip would byte-compile every module of every dependency (11 of
+# the install's 30 s of CPU on a fresh clone); Python compiles the few a run
+# imports on first import instead (about 2 s, once).
 $(VENV)/.installed-run: $(VENV)/bin/activate $(COMPILED)
-	$(VPIP) install -q .
+	$(VPIP) install -q --no-compile .
 	touch $@
 
 # Everything the suite uses on top (the test extra: SciPy, SymPy, Jinja2,
 # pytest, hypothesis, Basilisk, Pinocchio); it covers the runtime install.
 $(VENV)/.installed: $(VENV)/bin/activate $(COMPILED)
-	$(VPIP) install -q -e ".[test]"
+	$(VPIP) install -q --no-compile -e ".[test]"
 	touch $@ $(VENV)/.installed-run
 
 install-run: $(VENV)/.installed-run
@@ -52,7 +55,7 @@ derive: | $(VENV)/.installed
 
 # the bench extra (Pinocchio, Basilisk, Eigen headers) on top of the test install
 $(VENV)/.bench-installed: $(VENV)/.installed
-	$(VPIP) install -q -e ".[bench]"
+	$(VPIP) install -q --no-compile -e ".[bench]"
 	touch $@
 
 bench: $(VENV)/.bench-installed
