@@ -22,17 +22,22 @@ COMPILED := pyproject.toml setup.py templates/build.py $(shell find runtime gene
 
 # What a run needs and nothing else (pyproject.toml's dependencies), as a
 # user installs it (a plain, not editable, install): make demo.
-# --no-compile: pip would byte-compile every module of every dependency (11 of
-# the install's 30 s of CPU on a fresh clone); Python compiles the few a run
-# imports on first import instead (about 2 s, once).
+# pip byte-compiles every module it installs on one core, the throw-away build
+# environment's too; PIP_NO_COMPILE skips that and compileall then compiles the
+# installed modules on every core: the same .pyc files, in less time.
+SITE = $(VENV)/lib/python3.*/site-packages
+# (pip, too, goes on past a module it cannot compile)
+COMPILE_SITE = $(VPY) -m compileall -qq -j 0 $(SITE) || true
 $(VENV)/.installed-run: $(VENV)/bin/activate $(COMPILED)
-	$(VPIP) install -q --no-compile .
+	PIP_NO_COMPILE=1 $(VPIP) install -q .
+	$(COMPILE_SITE)
 	touch $@
 
 # Everything the suite uses on top (the test extra: SciPy, SymPy, Jinja2,
 # pytest, hypothesis, Basilisk, Pinocchio); it covers the runtime install.
 $(VENV)/.installed: $(VENV)/bin/activate $(COMPILED)
-	$(VPIP) install -q --no-compile -e ".[test]"
+	PIP_NO_COMPILE=1 $(VPIP) install -q -e ".[test]"
+	$(COMPILE_SITE)
 	touch $@ $(VENV)/.installed-run
 
 install-run: $(VENV)/.installed-run
@@ -55,7 +60,8 @@ derive: | $(VENV)/.installed
 
 # the bench extra (Pinocchio, Basilisk, Eigen headers) on top of the test install
 $(VENV)/.bench-installed: $(VENV)/.installed
-	$(VPIP) install -q --no-compile -e ".[bench]"
+	PIP_NO_COMPILE=1 $(VPIP) install -q -e ".[bench]"
+	$(COMPILE_SITE)
 	touch $@
 
 bench: $(VENV)/.bench-installed
