@@ -10,7 +10,7 @@ VPIP    := $(VENV)/bin/pip
 # The venv's own pip (Python 3.11's) installs all of this; no upgrade, which
 # would cost a download on every fresh clone.
 $(VENV)/bin/activate:
-	$(PY) -m venv $(VENV)
+	PIP_NO_COMPILE=1 $(PY) -m venv $(VENV)
 
 # An editable install: the package's Python files are imported from this
 # working tree, so plain `pytest` tests what is checked out.  The compiled
@@ -22,12 +22,13 @@ COMPILED := pyproject.toml setup.py templates/build.py $(shell find runtime gene
 
 # What a run needs and nothing else (pyproject.toml's dependencies), as a
 # user installs it (a plain, not editable, install): make demo.
-# pip byte-compiles every module it installs on one core, the throw-away build
-# environment's too; PIP_NO_COMPILE skips that and compileall then compiles the
-# installed modules on every core: the same .pyc files, in less time.
+# pip byte-compiles every module it installs on one core (itself in the venv,
+# the throw-away build environment, every dependency); PIP_NO_COMPILE skips that
+# and compileall then compiles the installed modules on every core, all but the
+# packages' own test suites, which nothing imports.
 SITE = $(VENV)/lib/python3.*/site-packages
 # (pip, too, goes on past a module it cannot compile)
-COMPILE_SITE = $(VPY) -m compileall -qq -j 0 $(SITE) || true
+COMPILE_SITE = $(VPY) -m compileall -qq -j 0 -x '/tests?/' $(SITE) || true
 $(VENV)/.installed-run: $(VENV)/bin/activate $(COMPILED)
 	PIP_NO_COMPILE=1 $(VPIP) install -q .
 	$(COMPILE_SITE)
