@@ -10,6 +10,11 @@ angle).
     python -m benchmarks.bench_mc                      # 200 runs, 1 and 2 workers
     python -m benchmarks.bench_mc --runs 4 --no-save   # a quick correctness pass
 
+First, what two workers can gain on this machine at all
+(``benchmarks/concurrency.py``): one plain run of the panel in a process of
+its own against two at the same moment, rows ``"impl": "plain-run"``; their
+runs/s with 2 over 1 is the ceiling of the campaign's 2-worker scaling.
+
 Basilisk side: a ``SimBaseClass`` with Spacecraft, one
 SpinningBodyNDOFStateEffector (the bodies kanechain's ``flexible_panel``
 builds), point-mass gravity, and Basilisk's FSW chain simpleNav ->
@@ -58,6 +63,7 @@ from kanechain.scenario.orbit import Orbit
 from kanechain.simulation.integrate import run as integrate
 from tests.support.basilisk_model import set_spinning_body
 
+from . import concurrency
 from .results_io import merge_rows
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -347,8 +353,18 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     p.add_argument("--check", type=int, default=4, help="runs checked for applied dispersions")
     p.add_argument("--no-save", action="store_true", help="do not write benchmarks/results.json")
+    p.add_argument("--ceiling-runs", type=int, default=30,
+                   help="plain runs per process and round of the 2-process ceiling (0: skip it)")
     args = p.parse_args(argv)
     rows, checks = [], {}
+    if args.ceiling_runs > 0:
+        c = concurrency.measure(SCENARIO, args.ceiling_runs, rounds=5)
+        for procs in (1, 2):
+            rows.append(concurrency.row(c, procs))
+        checks["ceiling"] = concurrency.check(c)
+        print(f"plain run alone {c[1]['run_s'] * 1e3:.1f} ms, two at once {c[2]['run_s'] * 1e3:.1f} ms "
+              f"each: 2 processes give {c[2]['runs_per_s'] / c[1]['runs_per_s']:.2f}x the runs/s of 1 "
+              f"(thread siblings {c['thread_siblings']})", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         for workers in args.workers:
@@ -380,7 +396,10 @@ def main(argv=None) -> int:
         print(f"workers {workers}: kanechain / Basilisk = "
               f"{by['kanechain-mc', workers] / by['basilisk-mc', workers]:.1f}x")
     if 1 in args.workers and 2 in args.workers:
-        print(f"kanechain 2 workers / 1 worker = {by['kanechain-mc', 2] / by['kanechain-mc', 1]:.2f}x")
+        ceiling = (f" (two plain runs at once: {by['plain-run', 2] / by['plain-run', 1]:.2f}x one alone)"
+                   if ("plain-run", 2) in by else "")
+        print(f"kanechain 2 workers / 1 worker = {by['kanechain-mc', 2] / by['kanechain-mc', 1]:.2f}x"
+              f"{ceiling}")
     if not args.no_save:
         merge_rows(rows, mc_check=checks)
     return 0

@@ -196,7 +196,40 @@ def machine_section(m: dict) -> list[str]:
         out.append("")
     for bench in sorted(groups):
         out += generic_section(bench or "(unnamed)", groups[bench])
+        if bench == "mc":
+            out += mc_lines(groups[bench], m.get("mc_check", {}).get("ceiling"))
     return out
+
+
+def mc_lines(rows: list[dict], ceiling: dict | None) -> list[str]:
+    """Issue 11's targets: 40x Basilisk's runs/s at equal workers, 2 workers
+    1.8x of 1; beside them what 2 plain runs at once gain on this machine."""
+    by = {(r["impl"], r.get("workers")): r["runs_per_s"] for r in rows}
+    lines = ["Targets (issue 11): at least 40x Basilisk's runs/s at equal workers; 2 workers at "
+             "least 1.8x the runs/s of 1.", ""]
+    for w in sorted({w for i, w in by if i == "kanechain-mc"}):
+        if ("basilisk-mc", w) in by:
+            x = by["kanechain-mc", w] / by["basilisk-mc", w]
+            lines.append(f"- {w} worker{'s' if w != 1 else ''}: {x:.1f}x Basilisk "
+                         f"({'meets' if x >= 40 else 'misses'} 40x)")
+    if ("kanechain-mc", 1) in by and ("kanechain-mc", 2) in by:
+        x = by["kanechain-mc", 2] / by["kanechain-mc", 1]
+        lines.append(f"- 2 workers / 1 worker: {x:.2f}x ({'meets' if x >= 1.8 else 'misses'} 1.8x)")
+    plain = {r["workers"]: r for r in rows if r["impl"] == "plain-run"}
+    if 1 in plain and 2 in plain:
+        x = plain[2]["runs_per_s"] / plain[1]["runs_per_s"]
+        where = "" if not ceiling else ("; the CPUs' thread siblings as the guest sees them: "
+                                        + ", ".join(f"{k}: {v}" for k, v in ceiling["thread_siblings"].items()))
+        lines.append(f"- the machine's ceiling (`benchmarks/concurrency.py`): two plain runs of the panel "
+                     f"at once give {x:.2f}x the runs/s of one alone; median run "
+                     f"{plain[1]['run_s'] * 1e3:.1f} ms alone, {plain[2]['run_s'] * 1e3:.1f} ms two at once, "
+                     f"fastest {plain[1]['min_run_s'] * 1e3:.1f} / {plain[2]['min_run_s'] * 1e3:.1f} ms{where}")
+        load = plain[1].get("load_average")
+        if load is not None and load > 0.5:
+            lines.append(f"- measured at a load average of {load:.1f} (other jobs): the medians and the "
+                         "ratio show that load, not the CPUs; the figure that decides is one taken on a "
+                         "quiet machine")
+    return lines + [""]
 
 
 def render(results: Path = RESULTS) -> str:

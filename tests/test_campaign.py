@@ -190,7 +190,8 @@ def test_bad_draws_and_diverging_runs_are_recorded(tmp_path, capsys):
 
 # -- kill and resume ---------------------------------------------------------
 
-SLOW = SCENARIO.read_text().replace("duration = 2.0", "duration = 30.0")
+def slow(duration: float) -> str:
+    return SCENARIO.read_text().replace("duration = 2.0", f"duration = {duration}")
 
 
 def _driver(args, cwd):
@@ -198,16 +199,14 @@ def _driver(args, cwd):
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
 
 
-def _done(out: Path) -> int:
-    meta = out / "runs.zarr" / "meta" / "c"
-    return len(list(meta.iterdir())) if meta.is_dir() else 0
-
-
 def _kill_when(proc, out: Path, runs_done: int, victim="driver") -> None:
     deadline = time.monotonic() + 120
-    while not (out / "campaign.toml").exists() or _done(out) < runs_done:
+    store = None  # opened once: the folder appears complete (renamed into place)
+    while store is None or int(store.done().sum()) < runs_done:
         assert proc.poll() is None, proc.stderr.read().decode()
         assert time.monotonic() < deadline
+        if store is None and (out / "campaign.toml").exists():
+            store = Store(out)
         time.sleep(0.005)
     if victim == "driver":
         os.kill(proc.pid, signal.SIGKILL)
@@ -223,38 +222,77 @@ def _kill_when(proc, out: Path, runs_done: int, victim="driver") -> None:
         os.kill(workers[0], signal.SIGKILL)
 
 
-def _slow_campaign(tmp_path, runs: int, seed: int):
+def _slow_campaign(tmp_path, runs: int, seed: int, per_chunk: int, duration: float = 30.0):
     """A scenario whose runs take long enough to be caught mid-campaign, the
-    arguments of a campaign of it, and that campaign run uninterrupted."""
+    arguments of a campaign of it (``per_chunk`` runs a store chunk and a
+    task), and that campaign run uninterrupted."""
     scenario = tmp_path / "slow.toml"
-    scenario.write_text(SLOW)
-    args = [str(scenario), "-n", str(runs), "--seed", str(seed), "--dispersions", str(DISPERSIONS)]
+    scenario.write_text(slow(duration))
+    args = [str(scenario), "-n", str(runs), "--seed", str(seed), "--dispersions", str(DISPERSIONS),
+            "--runs-per-chunk", str(per_chunk)]
     ref = tmp_path / "ref"
     assert main(["mc", "run", *args, "-o", str(ref), "--workers", "2", "-q"]) == 0
     return args, ref
 
 
 def test_killed_driver_resumes_to_the_same_out(tmp_path):
-    args, ref = _slow_campaign(tmp_path, 10, 3)
+    args, ref = _slow_campaign(tmp_path, 16, 3, per_chunk=3)  # chunks of 3 runs, the last of 1
     out = tmp_path / "out"
     proc = _driver(["run", *args, "-o", str(out), "--workers", "2", "-q"], tmp_path)
     _kill_when(proc, out, 0)  # as soon as the store exists
     assert not Store(out).done().any()
     proc = _driver(["resume", str(out), "--workers", "2", "-q"], tmp_path)
-    _kill_when(proc, out, 5)  # half-way
-    assert 5 <= Store(out).done().sum() < 10 and not (out / "summary.csv").exists()
+    _kill_when(proc, out, 5)  # a third of the way
+    assert 5 <= Store(out).done().sum() < 16 and not (out / "summary.csv").exists()
     assert main(["mc", "resume", str(out), "--workers", "1", "-q"]) == 0
     assert_same_folder(ref, out)
 
 
 def test_killed_worker_does_not_lose_or_repeat_runs(tmp_path):
-    args, ref = _slow_campaign(tmp_path, 8, 5)
+    args, ref = _slow_campaign(tmp_path, 8, 5, per_chunk=2)
     out = tmp_path / "out"
     proc = _driver(["run", *args, "-o", str(out), "--workers", "2"], tmp_path)
     _kill_when(proc, out, 2, victim="worker")
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err.decode()
     assert "a worker process died" in err.decode()
+    assert_same_folder(ref, out)
+
+
+def test_killed_dask_worker_does_not_lose_or_repeat_runs(tmp_path):
+    """A Dask worker process SIGKILLed while it holds a batch: the scheduler
+    gives the batch to a worker again (its nanny restarts the dead one) and
+    the finished OUT equals the uninterrupted campaign's."""
+    from distributed import Client, LocalCluster
+
+    # runs 4x longer than the local kill tests': a warm Dask worker is caught mid-batch
+    args, ref = _slow_campaign(tmp_path, 12, 11, per_chunk=2, duration=120.0)
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        before = set(client.run(os.getpid).values())
+        proc = _driver(["run", *args, "-o", str(out), "--scheduler", cluster.scheduler_address, "-q"],
+                       tmp_path)
+        deadline, store = time.monotonic() + 120, None
+        while True:
+            if store is None and (out / "campaign.toml").exists():
+                store = Store(out)
+            busy = [w for w, keys in client.processing().items()
+                    if any(str(k).startswith("kanechain-mc-") for k in keys)]
+            done = 0 if store is None else int(store.done().sum())
+            if busy and done >= 2:
+                break
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read().decode()
+            time.sleep(0.005)
+        pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
+        os.kill(pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+        client.wait_for_workers(2, timeout=60)
+        after = set(client.run(os.getpid).values())
+    assert proc.returncode == 0, err.decode()
+    # the kill hit a worker that held a batch, before the campaign was over
+    assert pid in before and pid not in after and done < 12
+    assert all(Store(out).run_meta(i)["status"] == "ok" for i in range(12))
     assert_same_folder(ref, out)
 
 
@@ -339,6 +377,7 @@ def test_a_key_that_takes_no_real_value_is_refused(tmp_path, capsys):
     (["-n", "0"], "-n: must be >= 1"),
     (["--seed", "-1"], "--seed: must be >= 0"),
     (["--workers", "0"], "--workers: must be >= 1"),
+    (["--runs-per-chunk", "0"], "--runs-per-chunk: must be >= 1"),
     (["--keep", "theta,nope"], "--keep: no trajectory channel 'nope'"),
     (["--output-dt", "0.015"], "--output-dt: 0.015 is not a multiple of dt"),
     (["--scheduler", "tcp://127.0.0.1:notaport"], "--scheduler: cannot connect"),

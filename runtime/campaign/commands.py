@@ -40,6 +40,8 @@ def add_parser(sub) -> None:
                                                      "(default: all)")
     r.add_argument("--output-dt", type=float, metavar="DT", help="stored sample interval "
                                                                "(default: the scenario's output_dt)")
+    r.add_argument("--runs-per-chunk", type=int, metavar="B", help="runs stored per chunk file "
+                                                                 "(default: N/50, 1 to 32)")
     _executor_arguments(r)
     e = s.add_parser("resume", help="finish an interrupted campaign")
     e.add_argument("out", metavar="OUT", help="campaign folder")
@@ -90,7 +92,8 @@ def cmd_run(args) -> int:
     from .plan import Campaign, channel_shapes, prepare
     from .store import create
 
-    for flag, value, low in (("-n", args.runs, 1), ("--seed", args.seed, 0)):
+    for flag, value, low in (("-n", args.runs, 1), ("--seed", args.seed, 0),
+                             ("--runs-per-chunk", 1 if args.runs_per_chunk is None else args.runs_per_chunk, 1)):
         if value < low:
             raise ModelError(flag, f"must be >= {low}, got {value}")
     workers = _workers(args)
@@ -124,7 +127,7 @@ def cmd_run(args) -> int:
     campaign = Campaign(text, disp_text, disp_path.name, args.seed, args.runs, keep)
     prepared = prepare(campaign)
     client = _client(args)
-    store = create(out, campaign, prepared)
+    store = create(out, campaign, prepared, args.runs_per_chunk)
     return _execute(store, prepared, workers, client, args.quiet)
 
 
@@ -189,21 +192,22 @@ def _execute(store, prepared, workers, client, quiet: bool) -> int:
     def notify(message: str) -> None:
         bar.write(f"kanechain mc: {message}", file=sys.stderr)
 
-    def on_result(result):
-        store.write(result)
-        bar.update(1)
-        if result.status != "ok":
-            failed.append(result.run)
-            if len(failed) <= MAX_REPORTED:
-                notify(f"run {result.run}: {result.status}")
+    def on_done(outcomes):
+        bar.update(len(outcomes))
+        for run, status in outcomes:
+            if status != "ok":
+                failed.append(run)
+                if len(failed) <= MAX_REPORTED:
+                    notify(f"run {run}: {status}")
 
+    batches = store.batches(todo)
     start = time.perf_counter()
     try:
         if client is None:
-            run_local(prepared, todo, workers, on_result, notify)
+            run_local(prepared, store, batches, workers, on_done, notify)
         else:
             try:
-                run_dask(prepared, todo, client, on_result)
+                run_dask(prepared, store, batches, client, on_done)
             finally:
                 client.close()
     finally:

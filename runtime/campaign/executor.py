@@ -1,14 +1,21 @@
 """Where the runs execute: a local pool of worker processes (the default) or
-an existing Dask distributed cluster.  Both stream: at most a few runs per
-worker are in flight, and each result goes to ``on_result`` (the store) as it
-arrives, in whatever order the runs finish.
+an existing Dask distributed cluster.  A task is a batch, the runs of one
+store chunk (``Store.batches``).  Both stream: at most a few batches per
+worker are in flight, and ``on_done`` hears each run's (run, status) as its
+batch is stored, in whatever order the batches finish.
 
-A local worker that dies (killed, or crashed by a run) breaks the pool; the
-runs that were in flight are then run again one at a time in a fresh
+Local workers write their batches into the store themselves (each chunk has
+one writer at a time, since a chunk is one task), so the driver does no
+writing and little else while the workers run.  A local worker that dies
+(killed, or crashed by a run) breaks the pool; the runs of the batches that
+were in flight and are not stored are then run again one at a time in a fresh
 single-worker pool, so the run that kills its worker is recorded as failed
-and the others finish normally, and the campaign goes on in a new pool.  On
-Dask, the scheduler reschedules the tasks of a lost worker; a task that lost
-its worker too often (KilledWorker) is recorded as failed.
+and the others finish normally, and the campaign goes on in a new pool.
+
+Dask workers send their results back and the driver writes them, so they need
+no shared disk.  The scheduler reschedules the tasks of a lost worker; a batch
+that lost its worker too often (KilledWorker) is split into single runs, and
+a single run that did is recorded as failed.
 """
 
 from __future__ import annotations
@@ -26,8 +33,10 @@ import numpy as np
 from ..derivation.model import ModelError
 from . import worker
 from .plan import Campaign, Prepared
+from .store import Store
+from .worker import Outcome
 
-IN_FLIGHT = 2  # runs queued per worker: enough to keep it busy, little held in memory
+IN_FLIGHT = 2  # batches queued per worker: enough to keep it busy, little held in memory
 WORKER_DIED = "worker process died while running it"
 CONNECT_TIMEOUT = "10s"
 
@@ -36,64 +45,68 @@ def default_workers() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
-def run_local(prepared: Prepared, todo, workers: int, on_result: Callable,
-              notify: Callable[[str], None]) -> None:
-    campaign = prepared.campaign
-    pending = deque(todo)
+def run_local(prepared: Prepared, store: Store, batches: list[list[int]], workers: int,
+              on_done: Callable[[list[Outcome]], None], notify: Callable[[str], None]) -> None:
+    pending = deque(batches)
     while pending:
-        suspects = _pool_pass(campaign, pending, workers, on_result)
+        suspects = _pool_pass(prepared.campaign, store, pending, workers, on_done)
+        suspects = [run for run, done in zip(suspects, store.done_runs(suspects)) if not done]
         if suspects:
             notify(f"a worker process died; running the runs it may have held "
                    f"({', '.join(map(str, suspects))}) again one at a time")
-            _isolate(prepared, suspects, on_result)
+            _isolate(prepared, store, suspects, on_done)
 
 
-def _pool(campaign: Campaign, workers: int) -> ProcessPoolExecutor:
+def _pool(campaign: Campaign, store: Store, workers: int) -> ProcessPoolExecutor:
     # spawn: a fresh interpreter per worker, whatever threads the driver runs
     return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=worker.install, initargs=(campaign,))
+                               initializer=worker.install, initargs=(campaign, str(store.folder)))
 
 
-def _pool_pass(campaign: Campaign, pending: deque, workers: int, on_result) -> list[int]:
-    """Run from ``pending`` until it is empty or the pool breaks; returns the
-    runs that were in flight when it broke."""
-    pool = _pool(campaign, workers)
+def _pool_pass(campaign: Campaign, store: Store, pending: deque, workers: int,
+               on_done) -> list[int]:
+    """Run batches from ``pending`` until it is empty or the pool breaks;
+    returns the runs of the batches that were in flight when it broke."""
+    pool = _pool(campaign, store, workers)
     inflight: dict = {}
     try:
         while pending or inflight:
             while pending and len(inflight) < IN_FLIGHT * workers:
-                run = pending.popleft()
+                batch = pending.popleft()
                 try:
-                    inflight[pool.submit(worker.run_one, run)] = run
+                    inflight[pool.submit(worker.run_batch, batch)] = batch
                 except BrokenProcessPool:
-                    pending.appendleft(run)
-                    return sorted(inflight.values())
+                    pending.appendleft(batch)
+                    return sorted(r for b in inflight.values() for r in b)
             done, _ = wait(inflight, return_when=FIRST_COMPLETED)
             for future in done:
                 try:
-                    result = future.result()
+                    outcomes = future.result()
                 except BrokenProcessPool:
-                    return sorted(inflight.values())
+                    return sorted(r for b in inflight.values() for r in b)
                 del inflight[future]
-                on_result(result)
+                on_done(outcomes)
         return []
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _isolate(prepared: Prepared, suspects: list[int], on_result) -> None:
-    """Each suspect alone: the one that breaks a pool by itself is recorded as failed."""
+def _isolate(prepared: Prepared, store: Store, suspects: list[int], on_done) -> None:
+    """Each suspect alone: the one that breaks a pool by itself is recorded as
+    failed (by the driver: that pool has no worker left to write)."""
     pool = None
     try:
         for run in suspects:
-            pool = pool or _pool(prepared.campaign, 1)
+            pool = pool or _pool(prepared.campaign, store, 1)
             try:
-                result = pool.submit(worker.run_one, run).result()
+                outcomes = pool.submit(worker.run_batch, [run]).result()
             except BrokenProcessPool:
                 pool.shutdown(wait=True)
                 pool = None
                 result = worker.failed(prepared, run, WORKER_DIED, _nan_values(prepared))
-            on_result(result)
+                store.write([result])
+                outcomes = [(run, result.status)]
+            on_done(outcomes)
     finally:
         if pool is not None:
             pool.shutdown(wait=True)
@@ -119,28 +132,36 @@ def connect(scheduler: str):
         raise ModelError("--scheduler", f"cannot connect to {scheduler}: {err}") from None
 
 
-def run_dask(prepared: Prepared, todo, client, on_result: Callable) -> None:
+def run_dask(prepared: Prepared, store: Store, batches: list[list[int]], client,
+             on_done: Callable[[list[Outcome]], None]) -> None:
     from distributed import KilledWorker, as_completed
 
     campaign = prepared.campaign
     shared = client.scatter(campaign, broadcast=True, hash=False)
     slots = IN_FLIGHT * max(1, sum(client.nthreads().values()))
-    runs = iter(todo)
+    pending = deque(batches)
+    tasks: dict = {}
 
-    def submit(run):
-        return client.submit(worker.run_on, shared, run, pure=False,
-                             key=f"kanechain-mc-{campaign.digest[:16]}-{run}")
+    def submit(batch):
+        future = client.submit(worker.run_batch_on, shared, batch, pure=False,
+                               key=f"kanechain-mc-{campaign.digest[:16]}-{batch[0]}-{len(batch)}")
+        tasks[future.key] = batch
+        return future
 
-    first = [submit(run) for _, run in zip(range(slots), runs)]
-    queue = as_completed(first)
+    queue = as_completed([submit(pending.popleft()) for _ in range(min(slots, len(pending)))])
     for future in queue:
-        run = int(future.key.rsplit("-", 1)[1])
+        batch = tasks.pop(future.key)
         try:
-            result = future.result()
+            results = future.result()
         except KilledWorker:
-            result = worker.failed(prepared, run, WORKER_DIED, _nan_values(prepared))
+            if len(batch) > 1:  # find the run that kills workers: each alone
+                pending.extendleft([run] for run in reversed(batch))
+                results = []
+            else:
+                results = [worker.failed(prepared, batch[0], WORKER_DIED, _nan_values(prepared))]
         future.release()
-        on_result(result)
-        nxt = next(runs, None)
-        if nxt is not None:
-            queue.add(submit(nxt))
+        if results:
+            store.write(results)
+            on_done([(r.run, r.status) for r in results])
+        while pending and len(tasks) < slots:
+            queue.add(submit(pending.popleft()))

@@ -3,7 +3,7 @@
     OUT/campaign.toml     seed, runs, retained channels, the dispersion file's name
     OUT/scenario.toml     the nominal scenario every run starts from (output_dt applied)
     OUT/dispersions.toml  the dispersion file, verbatim
-    OUT/runs.zarr/        Zarr v3 group, one chunk per run along the first axis:
+    OUT/runs.zarr/        Zarr v3 group, chunks of B consecutive runs along the first axis:
         t       (K,)          the nominal output times (for figures; each run keeps its own)
         traj    (N, K, C)     the retained channels side by side (attrs: channels, flat)
         values  (N, V)        the dispersed values (attrs: columns)
@@ -11,11 +11,16 @@
         meta    (N,)          JSON per run: status and the run's scalars
     OUT/summary.csv       one row per run, written when every run is done
 
-A run is written chunk by chunk (Zarr's local store writes each chunk to a
-temporary file and renames it) and ``meta`` last: a run is done exactly when
-its ``meta`` chunk exists.  A run cut short by a kill has no ``meta`` yet, is
-run again on resume and overwrites its other chunks with the same bytes.
-The folder itself appears whole or not at all (built beside OUT, renamed).
+B (``runs_per_chunk``) is fixed when the folder is made, from the number of
+runs alone, so the layout never depends on who runs the campaign.  A chunk is
+written by one process at a time: a task is the runs of one chunk.  Results
+are written chunk by chunk (Zarr's local store writes each chunk to a
+temporary file and renames it), ``meta`` last: a run is done exactly when its
+entry in ``meta`` is set.  A run cut short by a kill has no ``meta`` entry
+yet, is run again on resume and overwrites its other entries with the same
+bytes; a chunk's bytes depend only on its contents, not on how many writes
+filled it.  The folder itself appears whole or not at all (built beside OUT,
+renamed).
 """
 
 from __future__ import annotations
@@ -27,30 +32,59 @@ import os
 import shutil
 import tempfile
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import tomli_w
 import zarr
+from zarr.codecs import ZstdCodec
 
 from ..atomic import atomic_path
 from ..derivation.model import ModelError
 from .plan import SCENARIO_FILE, Campaign, Prepared
-from .worker import RunResult
 
 FORMAT = 1
 CAMPAIGN_FILE, DISPERSIONS_FILE, ARRAYS, SUMMARY = (
     "campaign.toml", "dispersions.toml", "runs.zarr", "summary.csv")
 BLOCK = 1024  # runs read at a time when streaming over the store
+MAX_RUNS_PER_CHUNK = 32
+# zstd's fastest level: the trajectories' bits barely compress (the channels
+# are smooth but every mantissa differs), so the default level's extra work
+# (2.9x the time here) bought well under 1 % of the bytes
+COMPRESSORS = (ZstdCodec(level=1),)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What one run puts in the store."""
+
+    run: int
+    meta: str                 # JSON: status and the run's scalars
+    values: np.ndarray        # the dispersed values (NaN when they could not be drawn)
+    finals: np.ndarray        # final-state figures (NaN unless the run finished)
+    rows: np.ndarray | None   # (K, width) kept channels, None unless the run finished
+
+    @property
+    def status(self) -> str:
+        return json.loads(self.meta)["status"]
+
+
+def runs_per_chunk(runs: int) -> int:
+    """B: a chunk file holds this many runs (4 files per B runs in all).
+    About 50 chunks at least, so a campaign's last chunks spread over the
+    workers (a worker's last task is at most 1/50 of the campaign), and at
+    most 32 runs a chunk, so the files stay small and a kill loses little."""
+    return max(1, min(MAX_RUNS_PER_CHUNK, runs // 50))
 
 
 def is_campaign(folder: Path) -> bool:
     return (Path(folder) / CAMPAIGN_FILE).is_file()
 
 
-def create(folder, campaign: Campaign, prepared: Prepared) -> "Store":
+def create(folder, campaign: Campaign, prepared: Prepared, per_chunk: int | None = None) -> "Store":
     """Lay out an empty campaign in ``folder`` (which must not exist, or be an
-    empty folder)."""
+    empty folder), ``per_chunk`` runs a chunk (default ``runs_per_chunk``)."""
     folder = Path(folder)
     parent = folder.parent if str(folder.parent) else Path(".")
     tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{folder.name}."))
@@ -61,7 +95,8 @@ def create(folder, campaign: Campaign, prepared: Prepared) -> "Store":
         (tmp / CAMPAIGN_FILE).write_text(tomli_w.dumps(dict(
             format=FORMAT, seed=campaign.seed, runs=campaign.runs, keep=list(campaign.keep),
             dispersions_name=campaign.dispersions_name)))
-        _arrays(tmp / ARRAYS, campaign.runs, prepared)
+        _arrays(tmp / ARRAYS, campaign.runs, prepared,
+                runs_per_chunk(campaign.runs) if per_chunk is None else per_chunk)
         if folder.is_dir():
             folder.rmdir()  # empty (checked by the caller); replaced by the finished layout
         os.rename(tmp, folder)
@@ -77,25 +112,27 @@ def _umask() -> int:
     return mask
 
 
-def _arrays(path: Path, n: int, p: Prepared) -> None:
+def _arrays(path: Path, n: int, p: Prepared, b: int) -> None:
     g = zarr.open_group(path, mode="w")
     t = p.times
     K = len(t)
     g.create_array("t", data=t, chunks=(K,))
-    traj = g.create_array("traj", shape=(n, K, p.width), chunks=(1, K, max(p.width, 1)),
-                          dtype="f8", fill_value=np.nan)
+    traj = g.create_array("traj", shape=(n, K, p.width), chunks=(b, K, max(p.width, 1)),
+                          dtype="f8", fill_value=np.nan, compressors=COMPRESSORS)
     traj.attrs["channels"] = [[name, width] for name, width in p.channels]
     traj.attrs["flat"] = list(p.flat)
     traj.attrs["dof_names"] = list(p.scenario.model.dof_names)
     traj.attrs["dof_labels"] = list(p.scenario.model.dof_labels)
     traj.attrs["name"] = p.scenario.name
     values = g.create_array("values", shape=(n, len(p.value_columns)),
-                            chunks=(1, max(len(p.value_columns), 1)), dtype="f8", fill_value=np.nan)
+                            chunks=(b, max(len(p.value_columns), 1)), dtype="f8", fill_value=np.nan,
+                            compressors=COMPRESSORS)
     values.attrs["columns"] = list(p.value_columns)
     final = g.create_array("final", shape=(n, len(p.final_columns)),
-                           chunks=(1, max(len(p.final_columns), 1)), dtype="f8", fill_value=np.nan)
+                           chunks=(b, max(len(p.final_columns), 1)), dtype="f8", fill_value=np.nan,
+                           compressors=COMPRESSORS)
     final.attrs["columns"] = list(p.final_columns)
-    g.create_array("meta", shape=(n,), chunks=(1,), dtype=str)
+    g.create_array("meta", shape=(n,), chunks=(b,), dtype=str)
 
 
 class Store:
@@ -109,6 +146,7 @@ class Store:
         self.traj, self.values, self.final, self.meta = (
             self.group[k] for k in ("traj", "values", "final", "meta"))
         self.runs = self.meta.shape[0]
+        self.per_chunk = self.meta.chunks[0]
 
     def campaign(self) -> Campaign:
         info = tomllib.loads((self.folder / CAMPAIGN_FILE).read_text())
@@ -153,13 +191,36 @@ class Store:
             out[start:start + len(block)] = [m != "" for m in block]
         return out
 
-    def write(self, result: RunResult) -> None:
-        i = result.run
-        if result.rows is not None:
-            self.traj[i] = result.rows
-        self.values[i] = result.values
-        self.final[i] = result.finals
-        self.meta[i] = result.meta  # last: the run counts as done from here on
+    def done_runs(self, runs: list[int]) -> list[bool]:
+        """Whether each of these runs is stored."""
+        if not runs:
+            return []
+        return [m != "" for m in self.meta.get_orthogonal_selection((np.array(runs),))]
+
+    def batches(self, runs) -> list[list[int]]:
+        """``runs`` grouped by the chunk that holds them, in order: the tasks
+        (one writer per chunk at a time)."""
+        out: dict[int, list[int]] = {}
+        for run in sorted(runs):
+            out.setdefault(run // self.per_chunk, []).append(run)
+        return list(out.values())
+
+    def write(self, results: list[RunResult]) -> None:
+        """Results of runs of one or more chunks: the data of all of them,
+        then their ``meta`` entries (from here on they count as done).  One
+        assignment per array and chunk."""
+        groups: dict[int, list[RunResult]] = {}
+        for r in sorted(results, key=lambda r: r.run):
+            groups.setdefault(r.run // self.per_chunk, []).append(r)
+        for group in groups.values():
+            kept = [r for r in group if r.rows is not None]
+            if kept:
+                _put(self.traj, [r.run for r in kept], np.stack([r.rows for r in kept]))
+            idx = [r.run for r in group]
+            _put(self.values, idx, np.stack([r.values for r in group]))
+            _put(self.final, idx, np.stack([r.finals for r in group]))
+        for group in groups.values():
+            _put(self.meta, [r.run for r in group], np.array([r.meta for r in group], dtype=str))
 
     def run_meta(self, i: int) -> dict:
         text = str(self.meta[i])
@@ -205,6 +266,14 @@ class Store:
                 out.writerow([run, meta.get("status", "not run"),
                               *[_number(x) for x in values], *[_number(x) for x in final]])
         return path
+
+
+def _put(array, runs: list[int], data: np.ndarray) -> None:
+    """``array[runs] = data`` as one slice when the runs are consecutive."""
+    if runs[-1] - runs[0] + 1 == len(runs):
+        array[runs[0]:runs[-1] + 1] = data
+    else:
+        array.set_orthogonal_selection((np.array(runs),), data)
 
 
 def _number(x) -> str:

@@ -1,17 +1,21 @@
-"""One run of a campaign, in whatever process executes it.
+"""The runs of a campaign, in whatever process executes them.
 
 A process prepares its campaign once (``install``: parse the scenario and the
 dispersion file, lay out the columns); every run then costs its draws, one
 ``from_dict`` of the dispersed document and the compiled loop's set-up (the
 kernel and loop are compiled once, at install time of the package), plus the
-integration itself.  A run never raises: a draw that breaks a model check or
-an integration that fails comes back as a result whose status says why.
+integration itself.  A task is a batch: the runs of one store chunk.  A local
+worker writes its batch into the store itself (one write per array and
+chunk; the driver only hears each run's status), a Dask worker sends the
+results back, because it may have no access to the driver's disk.  A run
+never raises: a draw that breaks a model check or an integration that fails
+comes back as a result whose status says why.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -23,36 +27,35 @@ from ..simulation.trajectory import Trajectory
 from . import figures_of_merit
 from .draws import draw, flatten, scenario_document
 from .plan import Campaign, Prepared, prepare
+from .store import RunResult, Store
 
-
-@dataclass(frozen=True)
-class RunResult:
-    run: int
-    meta: str                 # JSON: status and the run's scalars (see store)
-    values: np.ndarray        # the dispersed values (NaN when they could not be drawn)
-    finals: np.ndarray        # final-state figures (NaN unless the run finished)
-    rows: np.ndarray | None   # (K, width) kept channels, None unless the run finished
-
-    @property
-    def status(self) -> str:
-        return json.loads(self.meta)["status"]
-
+Outcome = tuple[int, str]  # (run, status): what the driver hears of a run written here
 
 _prepared: Prepared | None = None
+_store: Store | None = None
 
 
-def install(campaign: Campaign) -> None:
-    """Prepare this process for ``campaign`` (the pool's initializer)."""
-    global _prepared
+def install(campaign: Campaign, folder: str | None = None) -> None:
+    """Prepare this process for ``campaign`` (the pool's initializer); with
+    ``folder``, batches are written into that campaign folder here."""
+    global _prepared, _store
     _prepared = prepare(campaign)
+    _store = None if folder is None else Store(Path(folder))
 
 
-def run_on(campaign: Campaign, run: int) -> RunResult:
-    """One run, preparing the process first if it holds another campaign
-    (Dask workers get the campaign with every task)."""
+def run_batch(runs: list[int]) -> list[Outcome]:
+    """Run and store a batch (a local worker, installed with the folder)."""
+    results = [run_one(run) for run in runs]
+    _store.write(results)
+    return [(r.run, r.status) for r in results]
+
+
+def run_batch_on(campaign: Campaign, runs: list[int]) -> list[RunResult]:
+    """A batch's results, preparing the process first if it holds another
+    campaign (Dask workers get the campaign with every task)."""
     if _prepared is None or _prepared.campaign.digest != campaign.digest:
         install(campaign)
-    return run_one(run)
+    return [run_one(run) for run in runs]
 
 
 def run_one(run: int) -> RunResult:
