@@ -328,23 +328,28 @@ def check_basilisk(mc, runs) -> dict:
 
 # -- the benchmark -----------------------------------------------------------
 
-def per_run_cost(out: Path, repeats: int = 5) -> tuple[float, float]:
-    """(integration, worker's whole run) in seconds, medians over the first
-    runs of a finished campaign, timed in this process: the worker's cost
-    beyond the integration is what a run adds (draws, the dispersed
-    scenario's check, the loop's set-up, the figures of merit)."""
+def per_run_cost(out: Path, repeats: int = 3) -> tuple[float, float]:
+    """(integration, worker's whole cost) per run in seconds, timed in this
+    process on the first chunk of a finished campaign: the worker's cost is
+    its batch (``worker.run_batch``: draws, the dispersed scenario's check,
+    the loop's set-up, the integration, the figures of merit, and writing
+    the chunk into the store, which gets the same bytes again) over the runs
+    in it, the median of ``repeats`` batches; the integration is the mean
+    of the loop's own time over the same runs.  The difference is what a run
+    adds to its integration."""
     store = Store(out)
-    worker.install(store.campaign())
+    worker.install(store.campaign(), str(out))
     prepared = prepare(store.campaign())
-    whole, loop = [], []
-    for run in range(repeats):
+    batch = store.batches(range(store.runs))[0]
+    whole = []
+    for _ in range(repeats):
         start = time.perf_counter()
-        worker.run_one(run)
-        whole.append(time.perf_counter() - start)
-        doc = scenario_document(prepared.nominal, prepared.dispersions,
-                                unflatten(prepared.dispersions, store.run_values(run)))
-        loop.append(integrate(from_dict(doc)).wall_time)
-    return float(np.median(loop)), float(np.median(whole))
+        worker.run_batch(batch)
+        whole.append((time.perf_counter() - start) / len(batch))
+    loop = [integrate(from_dict(scenario_document(prepared.nominal, prepared.dispersions,
+                                                  unflatten(prepared.dispersions, store.run_values(run))))).wall_time
+            for run in batch]
+    return float(np.mean(loop)), float(np.median(whole))
 
 
 def main(argv=None) -> int:
@@ -374,7 +379,7 @@ def main(argv=None) -> int:
             row = {"benchmark": "mc", "impl": "kanechain-mc", "workers": workers, "runs": args.runs,
                    "runs_per_s": rate, "seconds": wall}
             if workers == 1:
-                integration, whole = per_run_cost(out, min(5, args.runs))
+                integration, whole = per_run_cost(out)
                 row.update(integration_s=integration, worker_s_per_run=whole,
                            overhead_ms_per_run=(whole - integration) * 1e3)
                 print(f"one run: integration {integration * 1e3:.1f} ms, whole run in the worker "

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..derivation.model import ModelError
 from . import worker
-from .plan import Campaign, Prepared
+from .plan import Prepared
 from .store import Store
 from .worker import Outcome
 
@@ -49,7 +49,7 @@ def run_local(prepared: Prepared, store: Store, batches: list[list[int]], worker
               on_done: Callable[[list[Outcome]], None], notify: Callable[[str], None]) -> None:
     pending = deque(batches)
     while pending:
-        suspects = _pool_pass(prepared.campaign, store, pending, workers, on_done)
+        suspects = _pool_pass(prepared, store, pending, workers, on_done)
         suspects = [run for run, done in zip(suspects, store.done_runs(suspects)) if not done]
         if suspects:
             notify(f"a worker process died; running the runs it may have held "
@@ -57,17 +57,17 @@ def run_local(prepared: Prepared, store: Store, batches: list[list[int]], worker
             _isolate(prepared, store, suspects, on_done)
 
 
-def _pool(campaign: Campaign, store: Store, workers: int) -> ProcessPoolExecutor:
+def _pool(prepared: Prepared, store: Store, workers: int) -> ProcessPoolExecutor:
     # spawn: a fresh interpreter per worker, whatever threads the driver runs
     return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=worker.install, initargs=(campaign, str(store.folder)))
+                               initializer=worker.use, initargs=(prepared, str(store.folder)))
 
 
-def _pool_pass(campaign: Campaign, store: Store, pending: deque, workers: int,
+def _pool_pass(prepared: Prepared, store: Store, pending: deque, workers: int,
                on_done) -> list[int]:
     """Run batches from ``pending`` until it is empty or the pool breaks;
     returns the runs of the batches that were in flight when it broke."""
-    pool = _pool(campaign, store, workers)
+    pool = _pool(prepared, store, workers)
     inflight: dict = {}
     try:
         while pending or inflight:
@@ -97,7 +97,7 @@ def _isolate(prepared: Prepared, store: Store, suspects: list[int], on_done) -> 
     pool = None
     try:
         for run in suspects:
-            pool = pool or _pool(prepared.campaign, store, 1)
+            pool = pool or _pool(prepared, store, 1)
             try:
                 outcomes = pool.submit(worker.run_batch, [run]).result()
             except BrokenProcessPool:

@@ -1,7 +1,8 @@
 """The runs of a campaign, in whatever process executes them.
 
 A process prepares its campaign once (``install``: parse the scenario and the
-dispersion file, lay out the columns); every run then costs its draws, one
+dispersion file, lay out the columns; a local worker takes the driver's
+preparation instead, ``use``); every run then costs its draws, one
 ``from_dict`` of the dispersed document and the compiled loop's set-up (the
 kernel and loop are compiled once, at install time of the package), plus the
 integration itself.  A task is a batch: the runs of one store chunk.  A local
@@ -36,10 +37,17 @@ _store: Store | None = None
 
 
 def install(campaign: Campaign, folder: str | None = None) -> None:
-    """Prepare this process for ``campaign`` (the pool's initializer); with
-    ``folder``, batches are written into that campaign folder here."""
+    """Prepare this process for ``campaign``; with ``folder``, batches are
+    written into that campaign folder here."""
+    use(prepare(campaign), folder)
+
+
+def use(prepared: Prepared, folder: str | None = None) -> None:
+    """Take a preparation made elsewhere (the local pool's initializer: the
+    driver's, which arrives pickled in 12 kB, where preparing again costs
+    every worker 0.14 s, a probe run included)."""
     global _prepared, _store
-    _prepared = prepare(campaign)
+    _prepared = prepared
     _store = None if folder is None else Store(Path(folder))
 
 
