@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..derivation.model import Model, ModelError, as_scalar, as_vector3
+from .body_loads import check as check_body_loads
 from .controller import MrpPD
 from .inputs import Inputs
 from .orbit import Orbit
@@ -202,9 +203,11 @@ class Scenario:
     name: str = ""
     inputs: Inputs = field(default_factory=Inputs)
     output: Output | None = None
+    body_loads: tuple = ()          # body_loads.BodyLoad, loads on any body
 
     def __post_init__(self):
         object.__setattr__(self, "profiles", dict(self.profiles))
+        object.__setattr__(self, "body_loads", tuple(self.body_loads))
         self._check_translation()
         self._check_hinges()
         if self.controller is not None and self.controller.period / self.simulation.dt > MAX_STEPS:
@@ -213,6 +216,8 @@ class Scenario:
         self._check_inputs()
         if self.output is not None:
             self.output.check(self.model)
+        outputs = self.output.names() if self.output is not None else ()
+        check_body_loads(self.body_loads, self.model.dof_names, outputs)
         if self.controller is not None and self.controller.period > 0.0:
             if steps_in(self.controller.period, self.simulation.dt) is None:
                 raise ModelError("hub.controller.period",
@@ -302,6 +307,9 @@ class Scenario:
             why.append("external torque profile")
         if self.inputs.hub_force is not None:
             why.append("external force profile")
+        acting = [ld.name for ld in self.body_loads if ld.moving()]
+        if acting:
+            why.append("loads on bodies (" + ", ".join(acting) + ")")
         if self.gravity is not None and self.gravity.gradient:
             why.append("gravity gradient (E_orb + E_rot + V_gg and H_orb_N + H_rot_N are conserved)")
         if any(ev.locked for ev in self.inputs.events):
@@ -323,6 +331,7 @@ _AFFECTS = {
     "external torque": ("E_rot", "H_rot_N"),
     "attitude controller": ("E_rot", "H_rot_N"),
     "external force": QUANTITIES,
+    "loads on bodies": QUANTITIES,
     "lock events": ("E_rot",),
     "gravity gradient": QUANTITIES,
     "friction": ("E_rot",),

@@ -25,6 +25,7 @@ import numpy as np
 from ..derivation.model import Body, Chain, Hinge, Hub, Model, ModelError
 from ..errors import within
 from . import CenterOfMass, Gravity, HubState, Loads, PointB, Scenario, Simulation
+from .body_loads import BodyLoad
 from .controller import MrpPD
 from .inputs import Inputs, Linear, LockEvent, read_csv_columns
 from .orbit import Orbit
@@ -53,9 +54,11 @@ OUTPUT = Keys("[output]", ("bodies", "hinge_loads"), tables={
     "end_effector": Keys("[[output.end_effector]]", ("chain", "point_S", "name")),
     "panel": Keys("[[output.panel]]", ("dof", "normal_S", "name"))})
 SUN = Keys("[sun]", ("direction_N", "r_SunN_N"))
+LOAD = Keys("[[load]]", ("name", "body", "point_S", "F_S", "F_N", "L_S", "L_N"), tables={
+    "profile": Keys("[load.profile]", ("t", "F_S", "F_N", "L_S", "L_N", "csv"))})
 SCHEMA = Keys("Top level", ("name",), tables={
     "simulation": SIMULATION, "gravity": GRAVITY, "hub": HUB, "effector": EFFECTOR,
-    "input": INPUT, "output": OUTPUT, "sun": SUN})
+    "input": INPUT, "output": OUTPUT, "sun": SUN, "load": LOAD})
 
 # -- file -> dataclasses -----------------------------------------------------
 
@@ -117,11 +120,53 @@ def from_dict(data: dict, folder: Path | None = None) -> Scenario:
     output = _output(out, sun) if out is not None else None
     if sun is not None and output is None:
         raise ModelError("sun", "a [sun] is used by [[output.panel]] tables, and there is no [output]")
+    body_loads = [_body_load(row, k, Path(".") if folder is None else folder)
+                  for k, row in enumerate(top.tables("load"), start=1)]
     top.finish()
     model = Model(hub, chains)
     return Scenario(model=model, simulation=simulation, hub_state=hub_state, gravity=gravity,
                     loads=loads, profiles=profiles, controller=controller, name=name,
-                    inputs=inputs, output=output)
+                    inputs=inputs, output=output, body_loads=tuple(body_loads))
+
+
+# -- [[load]]: loads on bodies ------------------------------------------------------
+
+def _frame(t: Table, profile: Table | None, quantity: str) -> str:
+    """The components of a load's force ("F") or torque ("L"): "S" or "N",
+    from the keys given in the table and its profile (one frame each; S when
+    neither is given)."""
+    given = [(tab, f"{quantity}_{f}") for tab in (t, profile) if tab is not None for f in ("S", "N")
+             if tab.has(f"{quantity}_{f}")]
+    frames = {key[-1] for _, key in given}
+    if len(frames) > 1:
+        tab, key = next((tab, key) for tab, key in given if key[-1] != given[0][1][-1])
+        raise ModelError(tab.key(key), f"{given[0][1]} is given too: a load's "
+                                       f"{'force' if quantity == 'F' else 'torque'} has one frame")
+    return frames.pop() if frames else "S"
+
+
+def _body_load(data, k: int, folder: Path) -> BodyLoad:
+    t = Table(data, f"load[{k}]", LOAD)
+    name = t.string("name", f"load[{k}]")
+    body = t.string("body")
+    prof = t.table("profile")
+    F_frame, L_frame = _frame(t, prof, "F"), _frame(t, prof, "L")
+    F_key, L_key = f"F_{F_frame}", f"L_{L_frame}"
+    profile = None
+    if prof is not None:
+        knots = _knots(prof, (F_key, L_key), folder)
+        times = next(iter(knots.values())).t
+        zeros = np.zeros((len(times), 3))
+        with within(prof.where):
+            profile = Linear(times, np.hstack([knots[F_key].values if F_key in knots else zeros,
+                                               knots[L_key].values if L_key in knots else zeros]))
+        prof.finish()
+    kw = dict(point_S=t.vector("point_S", np.zeros(3)), F=t.vector(F_key, np.zeros(3)),
+              L=t.vector(L_key, np.zeros(3)))
+    with within(t.where):
+        load = BodyLoad(name=name, body=body, F_frame=F_frame, L_frame=L_frame, profile=profile, **kw)
+    t.finish()
+    return load
 
 
 # -- [input]: motor and hub profiles, lock events ---------------------------------

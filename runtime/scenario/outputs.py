@@ -95,10 +95,14 @@ class Output:
             object.__setattr__(self, "bodies", tuple(self.bodies))
         for key in ("wheels", "end_effectors", "panels"):
             object.__setattr__(self, key, tuple(getattr(self, key)))
-        names = [o.name for o in (*self.wheels, *self.end_effectors, *self.panels)]
+        names = self.names()
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ModelError("name", f"two component outputs are named {dup[0]!r}")
+
+    def names(self) -> list[str]:
+        """The component outputs' names (prefixes of their keys)."""
+        return [o.name for o in (*self.wheels, *self.end_effectors, *self.panels)]
 
     def body_indices(self, dof_names) -> list[int]:
         """Indices (into the model's DOFs) of the bodies whose states are written."""

@@ -7,6 +7,7 @@ that a ``Kernel`` packs; this object keeps both and every array the loop reads
 or writes alive, and releases the GIL while it integrates.
 """
 
+from cpython.mem cimport PyMem_Calloc, PyMem_Free
 from cpython.pycapsule cimport PyCapsule_GetPointer
 from libc.stdint cimport uintptr_t
 from posix.time cimport clock_gettime, timespec, CLOCK_MONOTONIC
@@ -22,6 +23,7 @@ cdef extern from "integrator.h" nogil:
         void (*kinematics)(const kc_model *, double *, const double *, const double *,
                            const double *) noexcept nogil
         void (*mass_props)(const kc_model *, const double *, double *, double *, double *) noexcept nogil
+        void (*body_frames)(const kc_model *, const double *, double *) noexcept nogil
         int (*dynamics)(const kc_model *, double *, const double *, const double *, const double *,
                         double *, double *, double *) noexcept nogil
     ctypedef struct kc_actuator:
@@ -39,6 +41,14 @@ cdef extern from "integrator.h" nogil:
         const int *start
         const double *t0
         const double *coef
+    ctypedef struct kc_body_load:
+        int body
+        int F_in_N, T_in_N
+        double r_PS_S[3]
+        double F[3]
+        double T[3]
+        double F_cmd[3]
+        double T_cmd[3]
     ctypedef struct kc_inputs:
         int has_u_profile
         kc_piecewise u_profile
@@ -47,6 +57,10 @@ cdef extern from "integrator.h" nogil:
         double *u_cmd
         double L_cmd[3]
         double F_cmd[3]
+        int n_loads
+        kc_body_load *loads
+        int has_load_profile
+        kc_piecewise load_profile
     ctypedef struct kc_layout:
         long hub, body, s, r_s, r_sc, i_sc
     ctypedef struct kc_sim:
@@ -81,6 +95,7 @@ cdef extern from "integrator.h" nogil:
         double *out_motor
         int *stribeck
         unsigned char *out_locked
+        double *out_loads
         double *scratch
         double *ws
         double *u
@@ -98,7 +113,7 @@ cdef extern from "integrator.h" nogil:
     int KC_AUX_R_CN, KC_AUX_V_CN, KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT
     int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_L_EXT, KC_AUX_F_EXT, KC_AUX_V_GG, KC_AUX_N
     int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP, KC_ERR_DRIFT
-    int KC_WATCH_E_ORB, KC_WATCH_H_ORB, KC_WATCH_E_ROT, KC_WATCH_H_ROT
+    int KC_WATCH_E_ORB, KC_WATCH_H_ORB, KC_WATCH_E_ROT, KC_WATCH_H_ROT, KC_LOAD_ROW
     int kc_sim_nx(const kc_sim *s)
     size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles)
     int kc_sim_start(kc_sim *s, const double *x0)
@@ -107,13 +122,16 @@ cdef extern from "integrator.h" nogil:
     void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref,
                        double *motor)
     int kc_sim_derivative_with(kc_sim *s, double t, const double *x, const double *motor,
-                               const double *L_B, const double *F_N, double *xdot)
+                               const double *L_B, const double *F_N, const double *load_row,
+                               double *xdot)
+    void kc_sim_load_row(kc_sim *s, double t, const double *x, double *row)
     void kc_sim_set_state(kc_sim *s, const double *x)
     void kc_sim_inputs_changed(kc_sim *s)
     void kc_sim_init(kc_sim *s)
     void kc_motor_command(const kc_sim *s, double t, double *u)
 
 AUX_N = KC_AUX_N
+LOAD_ROW = KC_LOAD_ROW      # per load in a recorded row: F_N, T_N, r_PN_N
 # the fields of kc_actuator (actuators.h), in order: one row of ``act`` per DOF
 ACTUATOR_FIELDS = ("u_max", "u_min", "P_max", "Omega_max", "f_coulomb", "f_static", "beta_static",
                    "Omega_limit_cycle", "law")
@@ -159,18 +177,20 @@ cdef class Simulator:
     cdef kc_sim s
     cdef kc_model model         # the kernel's model, with locked flags of our own
     cdef object _keep
-    cdef public object out_t, out_x, out_aux, out_ref, out_motor, out_locked
+    cdef public object out_t, out_x, out_aux, out_ref, out_motor, out_locked, out_loads
     cdef readonly object locked, u_cmd   # changed in place only: the loop points into them
     cdef double[::1] _scratch
     cdef int[::1] _stribeck
-    cdef public int nx, n_total
+    cdef kc_body_load *_loads       # n_loads (at least one), PyMem_Calloc'd
+    cdef public int nx, n_total, n_loads
 
     def __cinit__(self, kernel, capsule, *, k, c, u_motor, rate_bias, seg_start, seg_t0,
                   seg_coef, act, double mu, L_B, F_N, int controller, double K, double P, sigma_RN,
                   double ctrl_period, int method, double dt, double duration, long n_steps,
                   double last_h, long out_stride, long ctrl_stride, double rtol, double atol,
                   t_out, u_profile=None, hub_profile=None, bint gradient=False, layout=None,
-                  int watch=0, double drift_bound=0.0, double I_scale=0.0):
+                  int watch=0, double drift_bound=0.0, double I_scale=0.0, loads=(),
+                  load_profile=None):
         cdef const kc_api *api = <const kc_api *> PyCapsule_GetPointer(capsule, "kanechain.kc_api")
         cdef uintptr_t ptr = <uintptr_t> kernel.model_ptr()
         self.s.api = api
@@ -213,6 +233,28 @@ cdef class Simulator:
         self.s.in_.has_hub_profile = hub_profile is not None
         if hub_profile is not None:
             _piecewise(&self.s.in_.hub_profile, hub_profile, profile_arrays)
+        # loads on bodies: (body index or -1, F in N, T in N, r_PS_S, F, T) each
+        self.n_loads = len(loads)
+        self._loads = <kc_body_load *> PyMem_Calloc(max(self.n_loads, 1), sizeof(kc_body_load))
+        if self._loads == NULL:
+            raise MemoryError()
+        for k, (body, F_in_N, T_in_N, r_PS_S, F, T) in enumerate(loads):
+            if not -1 <= body < n:
+                raise ValueError(f"loads[{k}]: no body {body}")
+            self._loads[k].body = body
+            self._loads[k].F_in_N = F_in_N
+            self._loads[k].T_in_N = T_in_N
+            for i in range(3):
+                self._loads[k].r_PS_S[i] = r_PS_S[i]
+                self._loads[k].F[i] = F[i]
+                self._loads[k].T[i] = T[i]
+                self._loads[k].F_cmd[i] = 0.0
+                self._loads[k].T_cmd[i] = 0.0
+        self.s.in_.n_loads = self.n_loads
+        self.s.in_.loads = self._loads
+        self.s.in_.has_load_profile = load_profile is not None
+        if load_profile is not None:
+            _piecewise(&self.s.in_.load_profile, load_profile, profile_arrays)
         self._keep = (kernel, capsule, arrays, profile_arrays)
         cdef double[::1] k_ = arrays["k"], c_ = arrays["c"], um = arrays["u_motor"]
         cdef double[::1] rb = arrays["rate_bias"], st0 = arrays["seg_t0"]
@@ -235,7 +277,9 @@ cdef class Simulator:
         self.s.stribeck = &self._stribeck[0]
         self.s.mu = mu
         self.s.gradient = gradient
-        if gradient:
+        if (gradient or self.n_loads) and layout is None:
+            raise ValueError("the gravity gradient and body loads need the workspace layout")
+        if layout is not None:
             (self.s.layout.hub, self.s.layout.body, self.s.layout.s, self.s.layout.r_s,
              self.s.layout.r_sc, self.s.layout.i_sc) = layout
         for i in range(3):
@@ -269,6 +313,9 @@ cdef class Simulator:
         self.out_locked = np.zeros((max(K_rows, 1), max(n, 1)), dtype=np.uint8)
         cdef unsigned char[:, ::1] ol = self.out_locked
         self.s.out_locked = &ol[0, 0]
+        self.out_loads = np.zeros((max(K_rows, 1), max(self.n_loads, 1), KC_LOAD_ROW))
+        cdef double[:, :, ::1] old_ = self.out_loads
+        self.s.out_loads = &old_[0, 0, 0]
         cdef double[::1] ot = self.out_t
         cdef double[:, ::1] ox = self.out_x, oa = self.out_aux, orf = self.out_ref
         cdef double[:, ::1] om = self.out_motor
@@ -280,6 +327,9 @@ cdef class Simulator:
         self._scratch = np.zeros(kc_sim_scratch_doubles(self.s.model, api.workspace_doubles(self.s.model)))
         self.s.scratch = &self._scratch[0]
         kc_sim_init(&self.s)
+
+    def __dealloc__(self):
+        PyMem_Free(self._loads)
 
     def start(self, x0):
         cdef double[::1] x = np.array(x0, dtype=float)
@@ -338,6 +388,26 @@ cdef class Simulator:
             for i in range(3):
                 self.s.in_.F_cmd[i] = F_N[i]
 
+    def set_load_command(self, int k, F=None, T=None):
+        """Held command of load k from now on (in the load's components), added
+        to its constant and profile."""
+        if not 0 <= k < self.n_loads:
+            raise IndexError(f"no load {k}")
+        cdef int i
+        for i in range(3):
+            if F is not None:
+                self._loads[k].F_cmd[i] = F[i]
+            if T is not None:
+                self._loads[k].T_cmd[i] = T[i]
+
+    def load_row(self, double t, x):
+        """The body loads at (t, x) as recorded: (n_loads, 9), per load F_N, T_N, r_PN_N."""
+        cdef double[::1] xv = np.array(x, dtype=float)
+        row = np.zeros((max(self.n_loads, 1), KC_LOAD_ROW))
+        cdef double[:, ::1] r = row
+        kc_sim_load_row(&self.s, t, &xv[0], &r[0, 0])
+        return row[:self.n_loads]
+
     def set_state(self, x):
         """Replace the current state (at the current time)."""
         cdef double[::1] xv = np.array(x, dtype=float)
@@ -363,22 +433,26 @@ cdef class Simulator:
         cdef double *p = self.s.x
         return np.asarray(<double[:self.nx]> p).copy()
 
-    def derivative_with(self, double t, x, u_motor, L_B, F_N):
-        """xdot at (t, x) with the applied motor torques and hub loads given (a recorded row's)."""
+    def derivative_with(self, double t, x, u_motor, L_B, F_N, load_row=None):
+        """xdot at (t, x) with the applied motor torques, hub loads and body loads
+        (``load_row`` as ``load_row()`` gives it; None: at t) given (a recorded row's)."""
         cdef double[::1] xv = np.array(x, dtype=float)
         cdef double[::1] um = _arr(u_motor, float), L = np.array(L_B, float), F = np.array(F_N, float)
+        cdef double[::1] lr = _arr(load_row if load_row is not None else (), float).reshape(-1)
         out = np.zeros(self.nx)
         cdef double[::1] o = out
-        rc = kc_sim_derivative_with(&self.s, t, &xv[0], &um[0], &L[0], &F[0], &o[0])
+        rc = kc_sim_derivative_with(&self.s, t, &xv[0], &um[0], &L[0], &F[0],
+                                    &lr[0] if load_row is not None else NULL, &o[0])
         if rc:
             raise RuntimeError(ERRORS.get(rc, f"error {rc}"))
         return out
 
     def workspace_rows(self, t, X, U, L, F, locked, long hub_doubles, long body_doubles,
-                       slots, bint dynamics):
+                       slots, bint dynamics, loads=None):
         """For each row k of (t, X): the kernel's workspace after the loop's
         derivative at that row (with its motor commands U[k], hub loads L[k],
-        F[k] and locked flags) or after kinematics alone (dynamics false):
+        F[k], body loads loads[k] (as recorded; None: none) and locked flags)
+        or after kinematics alone (dynamics false):
         per body the slots (offset, size) of its block, concatenated, as
         (K, n_total, sum of sizes), the hub block (K, hub_doubles) and the
         state derivatives (K, nx)."""
@@ -387,6 +461,9 @@ cdef class Simulator:
         cdef double[:, ::1] Lv = np.ascontiguousarray(L, dtype=float)
         cdef double[:, ::1] Fv = np.ascontiguousarray(F, dtype=float)
         cdef unsigned char[:, ::1] lk = np.ascontiguousarray(locked, dtype=np.uint8).reshape(len(t), -1)
+        cdef double[:, ::1] ldv = (np.ascontiguousarray(loads, dtype=float).reshape(len(t), -1)
+                                   if loads is not None and self.n_loads else np.zeros((len(t), 1)))
+        cdef bint with_loads = loads is not None and self.n_loads > 0
         cdef double[::1] tv = np.ascontiguousarray(t, dtype=float)
         cdef long K = Xv.shape[0], n = self.n_total, nx = self.nx
         cdef long width = sum(slot[1] for slot in slots)
@@ -407,7 +484,8 @@ cdef class Simulator:
                     own[i] = lk[k, i]
                 if dynamics:
                     rc = kc_sim_derivative_with(&self.s, tv[k], &Xv[k, 0], &Uv[k, 0], &Lv[k, 0],
-                                                &Fv[k, 0], &xd[k, 0])
+                                                &Fv[k, 0], &ldv[k, 0] if with_loads else NULL,
+                                                &xd[k, 0])
                     if rc:
                         raise RuntimeError(ERRORS.get(rc, f"error {rc}"))
                 else:

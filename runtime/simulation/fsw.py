@@ -48,12 +48,16 @@ class Command:
     """Held until the next call.  ``u``: motor torque per hinge (an array of
     n_total, or {dof name: value} changing only those), added to u_motor and
     its profile; ``L_B``: torque about B (B components); ``F_N``: force at B
-    (N components); ``locked``: {dof name: bool} to lock or unlock hinges."""
+    (N components); ``locked``: {dof name: bool} to lock or unlock hinges;
+    ``loads``: {load name: {"F": 3 numbers, "L": 3 numbers}} (either or
+    both), the held command of a scenario's load on a body (``[[load]]``),
+    in that load's components, added to its constant and profile."""
 
     u: object = None
     L_B: object = None
     F_N: object = None
     locked: dict | None = None
+    loads: dict | None = None
 
 
 def lock(sm, i: int) -> None:
@@ -92,6 +96,7 @@ class Pauses:
         self.dt, self.duration = sim.dt, sim.duration
         self.names = scenario.model.dof_names
         self.index = {name: i for i, name in enumerate(self.names)}
+        self.load_index = {ld.name: k for k, ld in enumerate(scenario.body_loads)}
         self.events = list(scenario.inputs.events)
         self.period = None
         if fsw is not None:
@@ -166,6 +171,15 @@ class Pauses:
         if cmd.L_B is not None or cmd.F_N is not None:
             sm.set_commands(L_B=_vec3(cmd.L_B, "L_B") if cmd.L_B is not None else None,
                             F_N=_vec3(cmd.F_N, "F_N") if cmd.F_N is not None else None)
+        for name, parts in (cmd.loads or {}).items():
+            if name not in self.load_index:
+                known = ", ".join(self.load_index) or "none"
+                raise ModelError("fsw.loads", f"no such load {name!r} (loads: {known})")
+            if not isinstance(parts, dict) or set(parts) - {"F", "L"}:
+                raise ModelError(f"fsw.loads.{name}", 'expected a dict with "F" and/or "L"')
+            sm.set_load_command(self.load_index[name],
+                                F=_vec3(parts["F"], f"loads.{name}.F") if "F" in parts else None,
+                                T=_vec3(parts["L"], f"loads.{name}.L") if "L" in parts else None)
         for name, flag in (cmd.locked or {}).items():
             i = self._dof(name, "locked")
             (lock if flag else unlock)(sm, i)
@@ -179,9 +193,9 @@ class Pauses:
 def _command(d) -> Command:
     if not isinstance(d, dict):
         raise ModelError("fsw", f"the callback returned {type(d).__name__}, not a Command, dict or None")
-    unknown = set(d) - {"u", "L_B", "F_N", "locked"}
+    unknown = set(d) - {"u", "L_B", "F_N", "locked", "loads"}
     if unknown:
-        raise ModelError(f"fsw.{sorted(unknown)[0]}", "unknown command (known: u, L_B, F_N, locked)")
+        raise ModelError(f"fsw.{sorted(unknown)[0]}", "unknown command (known: u, L_B, F_N, locked, loads)")
     return Command(**d)
 
 

@@ -22,6 +22,7 @@ from ..derivation.model import ACTUATOR_LAWS, Actuator
 from ..derivation.reference import mrp_to_dcm
 from ..generated._kernels import Kernel, api_capsule
 from ..scenario import MULTIPLE_TOL, QUANTITIES, CenterOfMass, PointB, Scenario, affected, steps_in
+from ..scenario.body_loads import segments as body_load_segments
 from ..scenario.orbit import Orbit
 from ..scenario.profiles import pack
 from ..templates.layout import BODY_SLOTS, HUB_SLOTS, block_size, offsets
@@ -99,9 +100,9 @@ def actuator_rows(bodies) -> np.ndarray | None:
                       for f in ACTUATOR_FIELDS] for a in acts])
 
 
-def gravity_layout() -> tuple:
-    """What the loop's gravity gradient reads from the kernel's workspace
-    (integrator.h, kc_layout): block lengths and body-slot offsets."""
+def workspace_layout() -> tuple:
+    """What the loop's gravity gradient and body loads read from the kernel's
+    workspace (integrator.h, kc_layout): block lengths and body-slot offsets."""
     body = {o["name"]: o["offset"] for o in offsets(BODY_SLOTS)}
     return (block_size(HUB_SLOTS), block_size(BODY_SLOTS), body["S"], body["R_S"], body["R_SC"],
             body["I_SC"])
@@ -125,6 +126,8 @@ def build(scenario: Scenario, solver: str = "recursive", watch: bool = True):
     kernel = Kernel(scenario.model, solver=solver)
     motor = scenario.inputs.motor_segments(scenario.model.dof_names)
     hub = scenario.inputs.hub_segments()
+    loads = scenario.body_loads
+    load_profile = body_load_segments(loads)
     return Simulator(
         kernel, api_capsule(),
         k=[b.hinge.k for b in bodies], c=[b.hinge.c for b in bodies],
@@ -140,7 +143,9 @@ def build(scenario: Scenario, solver: str = "recursive", watch: bool = True):
         out_stride=sim.output_stride, ctrl_stride=ctrl_stride,
         rtol=sim.rtol or 0.0, atol=sim.atol or 0.0,
         t_out=sim.output_times(),
-        gradient=bool(scenario.gravity and scenario.gravity.gradient), layout=gravity_layout(),
+        gradient=bool(scenario.gravity and scenario.gravity.gradient), layout=workspace_layout(),
+        loads=[ld.packed(scenario.model.dof_names) for ld in loads],
+        load_profile=pack(load_profile) if load_profile is not None else None,
         u_profile=pack(motor) if motor is not None else None,
         hub_profile=pack(hub) if hub is not None else None,
         watch=_watch(scenario) if watch else 0, drift_bound=DRIFT_BOUND,
@@ -285,8 +290,12 @@ def _interface_arrays(scenario: Scenario, sm, K: int, pauses) -> dict:
         extra["V_gg"] = np.ascontiguousarray(aux[:, AUX["V_gg"]])
     if inputs.events or pauses.fsw is not None:
         extra["locked"] = np.ascontiguousarray(locked[:, :n]).astype(bool)
+    loads = sm.out_loads[:K, :len(scenario.body_loads)]
+    for k, ld in enumerate(scenario.body_loads):
+        for key, col in (("F_N", 0), ("L_N", 3), ("r_PN_N", 6)):
+            extra[f"{ld.name}.{key}"] = np.ascontiguousarray(loads[:, k, col:col + 3])
     if scenario.output is not None:
-        extra.update(output_arrays(scenario, sm, sm.out_t[:K], sm.out_x[:K], U, L, F, locked))
+        extra.update(output_arrays(scenario, sm, sm.out_t[:K], sm.out_x[:K], U, L, F, locked, loads))
     return extra
 
 

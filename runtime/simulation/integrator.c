@@ -15,7 +15,8 @@ int kc_sim_nx(const kc_sim *s) { return 12 + 2 * s->model->n_total; }
 
 /* scratch: kernel workspace, hinge torques, state, stage state, 7 stage
  * derivatives, the new state, held motor torques, rates at the step's start,
- * a stage's motor torques, the previous held torques; carved once by kc_sim_init */
+ * a stage's motor torques, the previous held torques, the bodies' frames;
+ * carved once by kc_sim_init */
 void kc_sim_init(kc_sim *s) {
     size_t nx = (size_t)kc_sim_nx(s);
     double *p = s->scratch;
@@ -37,11 +38,13 @@ void kc_sim_init(kc_sim *s) {
     s->u_stage = p;
     p += s->model->n_total;
     s->u_prev = p;
+    p += s->model->n_total;
+    s->dcm_BS = p;
 }
 
 size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles) {
     size_t nx = 12 + 2 * (size_t)m->n_total;
-    return ws_doubles + 5 * (size_t)m->n_total + 10 * nx;
+    return ws_doubles + 14 * (size_t)m->n_total + 10 * nx;
 }
 
 /* ---- small 3-vector algebra ------------------------------------------- */
@@ -287,8 +290,107 @@ static double gravity_gradient(kc_sim *s, const double r_BN_B[3], const double g
     return V;
 }
 
-/* xdot at (t, x) for the hinge torques s->u and the given hub loads */
-static int accelerations(kc_sim *s, const double *x, const double L_B_in[3], const double F_N[3], double *xdot) {
+/* ---- loads on bodies ------------------------------------------------------- */
+
+/* [B S_j] of body j (after body_frames), or the identity for the hub (j < 0) */
+static const double *body_dcm(const kc_sim *s, int j) {
+    static const double I3[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
+    return j < 0 ? I3 : s->dcm_BS + 9 * (size_t)j;
+}
+
+/* Load k at t in B components: the force F_B at P, the torque T_B and the
+ * point r_P = r_{P/B} = r_{S_j} + [B S_j] r_{P/S_j}; with row (N components,
+ * as recorded) its F and T instead of the constant + profile + command. */
+static void load_vectors(const kc_sim *s, int k, double t, const double BN[9], const double *row,
+                         double F_B[3], double T_B[3], double r_P[3]) {
+    const kc_body_load *ld = &s->in.loads[k];
+    const double *BS = body_dcm(s, ld->body);
+    mat_vec(BS, ld->r_PS_S, r_P);
+    if (ld->body >= 0) {
+        const double *r_S = s->ws + s->layout.hub + (size_t)ld->body * s->layout.body + s->layout.r_s;
+        for (int i = 0; i < 3; ++i) r_P[i] += r_S[i];
+    }
+    if (row) {
+        mat_vec(BN, row, F_B);
+        mat_vec(BN, row + 3, T_B);
+        return;
+    }
+    double F[3], T[3];
+    for (int i = 0; i < 3; ++i) {
+        F[i] = ld->F[i] + ld->F_cmd[i];
+        T[i] = ld->T[i] + ld->T_cmd[i];
+    }
+    if (s->in.has_load_profile)
+        for (int i = 0; i < 3; ++i) {
+            double p, dp;
+            kc_piecewise_eval(&s->in.load_profile, 6 * k + i, t, &p, &dp);
+            F[i] += p;
+            kc_piecewise_eval(&s->in.load_profile, 6 * k + 3 + i, t, &p, &dp);
+            T[i] += p;
+        }
+    mat_vec(ld->F_in_N ? BN : BS, F, F_B);
+    mat_vec(ld->T_in_N ? BN : BS, T, T_B);
+}
+
+/* The generalized forces of the loads on bodies (Kane's method): a force F
+ * at the point P of body j and a torque T on it contribute to each
+ * generalized speed r its partial velocity of P dotted with F plus its
+ * partial angular velocity of body j dotted with T, F_r = v_P,r . F + omega_j,r . T
+ * (Table 2):
+ *   hub translation (v_P,r = e_r):                     F_B += F
+ *   hub rotation (v_P,r = e_r x r_P, omega_j,r = e_r): L_B += r_P x F + T   (about B)
+ *   hinge i <= j of j's chain (v_P,i = s_i x r_{P/S_i}, omega_j,i = s_i):
+ *                                                      u_i += s_i . (r_{P/S_i} x F + T)
+ * (hinges outside the path from the hub to body j have zero partials).
+ * After kinematics; rows: the loads as recorded (kc_sim_load_row), or NULL. */
+static void body_loads(kc_sim *s, double t, const double BN[9], const double *rows, double F_B_sum[3],
+                       double L_B_sum[3], double *u) {
+    const kc_model *m = s->model;
+    s->api->body_frames(m, s->ws, s->dcm_BS);
+    for (int k = 0; k < s->in.n_loads; ++k) {
+        double F[3], T[3], r_P[3], rxF[3];
+        load_vectors(s, k, t, BN, rows ? rows + (size_t)KC_LOAD_ROW * k : NULL, F, T, r_P);
+        cross3(r_P, F, rxF);
+        for (int i = 0; i < 3; ++i) {
+            F_B_sum[i] += F[i];
+            L_B_sum[i] += rxF[i] + T[i];
+        }
+        int j = s->in.loads[k].body;
+        if (j < 0) continue;
+        int c = 0;
+        while (m->chain_offset[c + 1] <= j) ++c;
+        for (int i = m->chain_offset[c]; i <= j; ++i) {
+            if (m->locked && m->locked[i]) continue; /* theta_ddot_i = 0: no equation */
+            const double *b = s->ws + s->layout.hub + (size_t)i * s->layout.body;
+            const double *s_hat = b + s->layout.s, *r_S = b + s->layout.r_s;
+            double d[3], dxF[3];
+            for (int q = 0; q < 3; ++q) d[q] = r_P[q] - r_S[q];
+            cross3(d, F, dxF);
+            u[i] += s_hat[0] * (dxF[0] + T[0]) + s_hat[1] * (dxF[1] + T[1]) + s_hat[2] * (dxF[2] + T[2]);
+        }
+    }
+}
+
+void kc_sim_load_row(kc_sim *s, double t, const double *x, double *row) {
+    const int n = s->model->n_total;
+    double BN[9];
+    s->api->kinematics(s->model, s->ws, x + X_OMEGA, x + X_THETA, x + X_THETA + n);
+    s->api->body_frames(s->model, s->ws, s->dcm_BS);
+    mrp_to_dcm(x + X_SIGMA, BN);
+    for (int k = 0; k < s->in.n_loads; ++k) {
+        double F[3], T[3], r_P[3], *r = row + (size_t)KC_LOAD_ROW * k;
+        load_vectors(s, k, t, BN, NULL, F, T, r_P);
+        mat_T_vec(BN, F, r);
+        mat_T_vec(BN, T, r + 3);
+        mat_T_vec(BN, r_P, r + 6);
+        for (int i = 0; i < 3; ++i) r[6 + i] += x[X_R + i];
+    }
+}
+
+/* xdot at (t, x) for the hinge torques s->u, the given hub loads and the body
+ * loads at t (or as recorded in load_rows) */
+static int accelerations(kc_sim *s, double t, const double *x, const double L_B_in[3], const double F_N[3],
+                         const double *load_rows, double *xdot) {
     const kc_model *m = s->model;
     const int n = m->n_total;
     const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
@@ -301,6 +403,7 @@ static int accelerations(kc_sim *s, const double *x, const double L_B_in[3], con
     s->api->kinematics(m, ws, omega, theta, theta_dot);
     mrp_to_dcm(sigma, BN);
     mat_vec(BN, F_N, F_B);
+    if (s->in.n_loads) body_loads(s, t, BN, load_rows, F_B, L_B, s->u);
     if (s->mu > 0.0) { /* point-mass gravity at C, a uniform field on every body */
         double m_sc, c_B[3], cdot_B[3], c_N[3], r_CN[3];
         s->api->mass_props(m, ws, &m_sc, c_B, cdot_B);
@@ -335,7 +438,7 @@ static int derivative(kc_sim *s, double t, const double *x, double *xdot) {
     stage_motor_torques(s, t, s->u_stage);
     hinge_torques(s, t, s->u_stage, x + X_THETA, x + X_THETA + n, s->rate_before, 1, s->u);
     hub_loads(s, t, x, L_B, F_N);
-    return accelerations(s, x, L_B, F_N, xdot);
+    return accelerations(s, t, x, L_B, F_N, NULL, xdot);
 }
 
 int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot) {
@@ -343,10 +446,11 @@ int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot) {
 }
 
 int kc_sim_derivative_with(kc_sim *s, double t, const double *x, const double *motor,
-                           const double L_B[3], const double F_N[3], double *xdot) {
+                           const double L_B[3], const double F_N[3], const double *load_row,
+                           double *xdot) {
     const int n = s->model->n_total;
     hinge_torques(s, t, motor, x + X_THETA, x + X_THETA + n, x + X_THETA + n, 0, s->u);
-    return accelerations(s, x, L_B, F_N, xdot);
+    return accelerations(s, t, x, L_B, F_N, load_row, xdot);
 }
 
 /* ---- recorded quantities ------------------------------------------------- */
@@ -418,6 +522,8 @@ static void write_row(kc_sim *s, long k) {
     kc_sim_record(s, s->t, s->x, s->out_x + (size_t)k * nx, s->out_aux + (size_t)k * KC_AUX_N,
                   s->out_ref + n2, s->out_motor + n2);
     if (n && s->model->locked) memcpy(s->out_locked + (size_t)k * n, s->model->locked, n);
+    if (s->in.n_loads)
+        kc_sim_load_row(s, s->t, s->x, s->out_loads + (size_t)k * s->in.n_loads * KC_LOAD_ROW);
 }
 
 /* Scales of the watched quantities, from row 0: E_orb the larger of its two

@@ -7,7 +7,8 @@
  * from the rates at the start of the step, held over the step.
  * At every stage: hinge torques from the held motor torques, the
  * spring-damper and the reference profiles at the stage time and friction, the hub controller torque, gravity at the
- * system center of mass C, the external force rotated into B; then the
+ * system center of mass C, the external force rotated into B, the loads on
+ * bodies (force at a point, torque) as generalized forces; then the
  * kernel's accelerations.  MRPs switch to the shadow set after each full step.
  * At the recorded times it writes the state and the conserved quantities.
  */
@@ -62,6 +63,21 @@ typedef struct kc_piecewise {
     const double *coef;             /* KC_PROFILE_COEFS per segment, increasing powers */
 } kc_piecewise;
 
+/* A load on one body: a force F at the point P of body j and a torque T on
+ * it, each the sum of its constant, its profile and its held command (all in
+ * the same components); body loads are evaluated at every stage (body_loads,
+ * integrator.c) */
+typedef struct kc_body_load {
+    int body;                       /* the body's DOF index; -1: the hub (frame B, point B) */
+    int F_in_N, T_in_N;             /* components of F and of T: 0 the body's frame S_j, 1 N */
+    double r_PS_S[3];               /* P from the hinge point S_j, S_j components (hub: from B, B) */
+    double F[3], T[3];              /* constant */
+    double F_cmd[3], T_cmd[3];      /* held command (flight software) */
+} kc_body_load;
+
+/* per load in a recorded row: F and T in N components, then r_{P/N} */
+#define KC_LOAD_ROW 9
+
 /* time-varying inputs besides the references: profiles and held commands */
 typedef struct kc_inputs {
     int has_u_profile;              /* motor torque profile per hinge (n_total channels) */
@@ -71,11 +87,16 @@ typedef struct kc_inputs {
     double *u_cmd;                  /* n_total: held motor command (flight software), owned by the caller */
     double L_cmd[3];                /* held torque about B (B components) */
     double F_cmd[3];                /* held force at B (N components) */
+    int n_loads;                    /* loads on bodies */
+    kc_body_load *loads;            /* n_loads, owned by the caller (its commands change between calls) */
+    int has_load_profile;           /* 6 channels per load, F then T, in the load's components */
+    kc_piecewise load_profile;
 } kc_inputs;
 
-/* where the kernel keeps what the gravity gradient reads (templates/layout.py):
- * the hub block's length, a body block's length, and the offsets in a body
- * block of its spin axis, hinge point, center of mass and inertia (B components) */
+/* where the kernel keeps what the gravity gradient and the body loads read
+ * (templates/layout.py): the hub block's length, a body block's length, and
+ * the offsets in a body block of its spin axis, hinge point, center of mass
+ * and inertia (B components) */
 typedef struct kc_layout {
     long hub, body, s, r_s, r_sc, i_sc;
 } kc_layout;
@@ -130,6 +151,7 @@ typedef struct kc_sim {
     double *out_motor;              /* n_out x 2 n_total: motor command, then applied motor torque */
     int *stribeck;                  /* n_total Stribeck flags of the friction law (actuators.h) */
     unsigned char *out_locked;      /* n_out x n_total: the locked flags */
+    double *out_loads;              /* n_out x n_loads x KC_LOAD_ROW (with body loads) */
 
     /* scratch (owned by the caller, kc_sim_scratch_doubles long) */
     double *scratch;
@@ -138,6 +160,7 @@ typedef struct kc_sim {
     double *ws, *u, *x, *xtmp, *k[7], *xnew;
     double *u_held, *rate_before;   /* n_total: applied motor torque and rate at the step's start */
     double *u_stage, *u_prev;       /* n_total: a stage's motor torques; dopri5: the last step's u_held */
+    double *dcm_BS;                 /* 9 n_total: [B S_i] of every body (kc_api.body_frames), with body loads */
 
     /* progress (set by kc_sim_start, advanced by kc_sim_advance) */
     double t;
@@ -172,11 +195,15 @@ int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot);
 /* the recorded quantities at (t, x) */
 void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref,
                    double *motor);
-/* state derivative at a recorded row (t, x) with its applied motor torques and hub
- * loads; spring-damper from the references at t, friction from the row's rates
+/* state derivative at a recorded row (t, x) with its applied motor torques, hub
+ * loads and body loads (load_row as kc_sim_load_row writes it; NULL: evaluated
+ * at t); spring-damper from the references at t, friction from the row's rates
  * (the Stribeck flags read, not changed) */
 int kc_sim_derivative_with(kc_sim *s, double t, const double *x, const double *motor,
-                           const double L_B[3], const double F_N[3], double *xdot);
+                           const double L_B[3], const double F_N[3], const double *load_row,
+                           double *xdot);
+/* the body loads at (t, x) as a recorded row: per load F_N, T_N, r_PN_N (KC_LOAD_ROW doubles) */
+void kc_sim_load_row(kc_sim *s, double t, const double *x, double *row);
 /* replace the state at the current time (after an event); rows already written stay */
 void kc_sim_set_state(kc_sim *s, const double *x);
 /* after new commands or locks at the current time: the derivative at (t, x) is

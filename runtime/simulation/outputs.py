@@ -14,9 +14,10 @@ own.
 Hinge reaction loads: the force and the torque about S_i that body i's
 parent transmits through hinge i to bodies i..N of the chain (Newton-Euler
 of those bodies: F_i = sum m_j a_j, L_i = sum I_j alpha_j + omega_j x I_j
-omega_j + r_{Sc_j/S_i} x m_j a_j), in S_i components.  Gravity is the
-uniform field of the loop and loads nothing; the hinge's own torque
-(motor and spring-damper) is the s_i component of L_i.
+omega_j + r_{Sc_j/S_i} x m_j a_j), in S_i components, less the loads on those
+bodies (``[[load]]``: F_i -= sum F, L_i -= sum r_{P/S_i} x F + T).
+Gravity is the uniform field of the loop and loads nothing; the hinge's
+own torque (motor and spring-damper) is the s_i component of L_i.
 """
 
 from __future__ import annotations
@@ -38,13 +39,14 @@ def _hub_slot(hub: np.ndarray, name: str) -> np.ndarray:
     return hub[:, o["offset"]:o["offset"] + o["size"]]
 
 
-def workspace_rows(sm, t, X, U, L, F, locked, dynamics: bool):
+def workspace_rows(sm, t, X, U, L, F, locked, dynamics: bool, loads=None):
     """Per row the kernel's per-body slots (dict of (K, n, ...) arrays, B
     components) and hub accelerations, after the loop's stage derivative
-    with the row's recorded inputs (or kinematics alone)."""
+    with the row's recorded inputs (body loads ``loads`` as recorded, (K,
+    n_loads, 9)) or after kinematics alone."""
     slots = [(_BODY[k]["offset"], _BODY[k]["size"]) for k in _READ]
     table, hub, xdot = sm.workspace_rows(t, X, U, L, F, locked, block_size(HUB_SLOTS),
-                                         block_size(BODY_SLOTS), slots, dynamics)
+                                         block_size(BODY_SLOTS), slots, dynamics, loads)
     out, col = {}, 0
     for key in _READ:
         size = _BODY[key]["size"]
@@ -86,10 +88,19 @@ def body_states(ws: dict, dcm_BS, r_BN_N, v_BN_N, sigma_BN, omega_BN_B) -> dict:
     )
 
 
-def hinge_loads(model, ws: dict, dcm_BS, theta_ddot) -> tuple[np.ndarray, np.ndarray]:
+def external_loads_B(body_loads, dof_names, loads, r_BN_N, sigma_BN) -> list:
+    """The loads on bodies of the chains, as recorded ((K, n_loads, 9): F_N,
+    T_N, r_PN_N), in B components: (body index, F, T, r_{P/B}) each."""
+    BN = mrp_to_dcm_rows(sigma_BN)
+    to_B = lambda v: np.einsum("kab,kb->ka", BN, v)  # noqa: E731
+    return [(dof_names.index(ld.body), to_B(loads[:, k, 0:3]), to_B(loads[:, k, 3:6]),
+             to_B(loads[:, k, 6:9] - r_BN_N)) for k, ld in enumerate(body_loads) if ld.body in dof_names]
+
+
+def hinge_loads(model, ws: dict, dcm_BS, theta_ddot, external=()) -> tuple[np.ndarray, np.ndarray]:
     """(F_hinge_S, L_hinge_S), (K, n, 3): the force at S_i and the torque about
     S_i that hinge i transmits to bodies i..N of its chain (module docstring),
-    S_i components."""
+    S_i components; ``external``: the loads on bodies (``external_loads_B``)."""
     mass = np.array([b.mass for ch in model.chains for b in ch.bodies])
     s, r_S, r_Sc, I, w = ws["S"], ws["R_S"], ws["R_SC"], ws["I_SC"], ws["OMEGA_SN"]
     rddot, omegadot = ws["RDDOT"], ws["OMEGADOT"]
@@ -109,6 +120,11 @@ def hinge_loads(model, ws: dict, dcm_BS, theta_ddot) -> tuple[np.ndarray, np.nda
         f = mass[lo:hi, None] * acc                                   # m_j a_j
         Iw = np.einsum("knab,knb->kna", I[:, lo:hi], w[:, lo:hi])
         nj = np.einsum("knab,knb->kna", I[:, lo:hi], alpha) + np.cross(w[:, lo:hi], Iw)
+        # a load on body j: f_j -= F, and its moment about Sc_j, n_j -= (r_P - r_Sc_j) x F + T
+        for j, F_ext, T_ext, r_P in external:
+            if lo <= j < hi:
+                f[:, j - lo] -= F_ext
+                nj[:, j - lo] -= np.cross(r_P - r_Sc[:, j], F_ext) + T_ext
         # sums over bodies j >= i, inward
         F_sum = np.zeros((K, 3))
         N_sum = np.zeros((K, 3))          # about B
@@ -163,12 +179,13 @@ def component_outputs(output, model, states: dict, theta_dot, u_motor) -> dict:
     return out
 
 
-def outputs(scenario, sm, t, X, U, L, F, locked) -> dict:
-    """Every output the scenario's ``[output]`` asks for, as trajectory keys."""
+def outputs(scenario, sm, t, X, U, L, F, locked, body_loads) -> dict:
+    """Every output the scenario's ``[output]`` asks for, as trajectory keys;
+    ``body_loads``: the loads on bodies as recorded (K, n_loads, 9)."""
     output, model = scenario.output, scenario.model
     n = model.n_total
     loads = output.hinge_loads
-    ws, xdot = workspace_rows(sm, t, X, U, L, F, locked, dynamics=loads)
+    ws, xdot = workspace_rows(sm, t, X, U, L, F, locked, dynamics=loads, loads=body_loads)
     dcm_BS = frames_rows(model, X[:, 12:12 + n])
     states = body_states(ws, dcm_BS, X[:, 0:3], X[:, 3:6], X[:, 6:9], X[:, 9:12])
     sel = output.body_indices(model.dof_names)
@@ -178,7 +195,9 @@ def outputs(scenario, sm, t, X, U, L, F, locked) -> dict:
             out[key] = np.ascontiguousarray(states[key][:, sel])
         out["output_bodies"] = np.array([model.dof_names[i] for i in sel], dtype=str).reshape(-1)
         if loads:
-            F_S, L_S = hinge_loads(model, ws, dcm_BS, xdot[:, 12 + n:12 + 2 * n])
+            external = external_loads_B(scenario.body_loads, list(model.dof_names), body_loads,
+                                        X[:, 0:3], X[:, 6:9])
+            F_S, L_S = hinge_loads(model, ws, dcm_BS, xdot[:, 12 + n:12 + 2 * n], external)
             out["F_hinge_S"] = np.ascontiguousarray(F_S[:, sel])
             out["L_hinge_S"] = np.ascontiguousarray(L_S[:, sel])
     out.update(component_outputs(output, model, states, X[:, 12 + n:12 + 2 * n], U))
