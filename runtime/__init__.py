@@ -8,7 +8,7 @@ integrated with Kane's method in the backsubstitution form.
 
 The model (``Hub``, ``Body``, ``Chain``, ``Hinge``, ``Model``), the run's
 settings (``Scenario``, ``Simulation``, ``HubState``, ``Gravity``, ``Loads``,
-``PointB``, ``CenterOfMass``, ``Orbit``, ``MrpPD``, the profiles) and the
+``BodyLoad``, ``PointB``, ``CenterOfMass``, ``Orbit``, ``MrpPD``, the profiles) and the
 component builders (``kc.components``) are the dataclasses and functions the
 scenario files mirror (docs/scenario-format.md).
 """
@@ -18,6 +18,7 @@ from __future__ import annotations
 from . import components
 from .derivation.model import Actuator, Body, Chain, Hinge, Hub, Model, ModelError
 from .scenario import CenterOfMass, Gravity, HubState, Loads, PointB, Scenario, Simulation
+from .scenario.body_loads import BodyLoad
 from .scenario.controller import MrpPD
 from .scenario.loader import load
 from .scenario.orbit import Orbit
@@ -39,7 +40,7 @@ def simulate(scenario: Scenario, progress=None, fsw=None, period: float | None =
 
 
 __all__ = [
-    "Actuator", "BangBang", "Body", "CenterOfMass", "Chain", "Constant", "Gravity", "Hinge", "Hub",
+    "Actuator", "BangBang", "Body", "BodyLoad", "CenterOfMass", "Chain", "Constant", "Gravity", "Hinge", "Hub",
     "HubState", "Loads", "Model", "ModelError", "MrpPD", "Orbit", "PointB", "Scenario", "Simulation",
     "SmoothedBangBang", "Trajectory", "components", "load", "load_trajectory", "simulate",
 ]

@@ -64,11 +64,15 @@ class HubState:
 @dataclass(frozen=True)
 class Loads:
     """Environment: point-mass gravity at N (mu, or None), constant hub torque
-    about B (B components) and force at B (N components)."""
+    about B (B components) and force at B (N components); with
+    ``gravity_gradient`` Basilisk's GravityGradientEffector on the spacecraft
+    (the torque 3 mu / R^3 R_hat x [I_C] R_hat of the whole spacecraft, its
+    inertia about C)."""
 
     mu: float | None = None
     L_B: tuple = (0.0, 0.0, 0.0)
     F_N: tuple = (0.0, 0.0, 0.0)
+    gravity_gradient: bool = False
 
 
 @dataclass
@@ -253,6 +257,16 @@ def build_basilisk(model: Model, hub: HubState = HubState(), loads: Loads = Load
         body.isCentralBody = True
         sc.gravField.gravBodies = spacecraft.GravBodyVector([body])
         keep.append(body)
+        if loads.gravity_gradient:
+            from Basilisk.simulation import GravityGradientEffector
+            gg = GravityGradientEffector.GravityGradientEffector()
+            gg.ModelTag = "kc_gravity_gradient"
+            gg.addPlanetName(body.planetName)
+            sc.addDynamicEffector(gg)
+            sim.AddModelToTask("kc_task", gg)
+            keep.append(gg)
+    elif loads.gravity_gradient:
+        raise ValueError("the gravity gradient needs gravity (mu)")
 
     sim.AddModelToTask("kc_task", sc)
     sim.InitializeSimulation()
@@ -325,5 +339,6 @@ def from_scenario(scenario) -> tuple[Model, HubState, Loads]:
     else:
         raise ValueError(f"unknown translation {tr!r}")
     loads = Loads(mu=None if scenario.gravity is None else scenario.gravity.mu,
-                  L_B=tuple(scenario.loads.L_B), F_N=tuple(scenario.loads.F_N))
+                  L_B=tuple(scenario.loads.L_B), F_N=tuple(scenario.loads.F_N),
+                  gravity_gradient=bool(scenario.gravity is not None and scenario.gravity.gradient))
     return scenario.model, hub, loads
