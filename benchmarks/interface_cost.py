@@ -14,7 +14,9 @@
    flight-software callback (``run(..., fsw=, period=0.1)``), against the
    same controller compiled and sampled at 10 Hz (the same motion without
    the Python loop: the issue's "at most 2x the run without it") and against
-   the panel with no controller at all.
+   the panel with no controller at all; and a 10 Hz callback that returns a
+   constant command, the loop's own cost per call without a control law's
+   (the MRP PD's NumPy arithmetic is most of the Python controller's cost).
 
     python -m benchmarks.interface_cost                # the timed figures (about 4 min)
     python -m benchmarks.interface_cost --quick        # a few seconds, to check it works
@@ -24,8 +26,8 @@ group's allocations and caches do not carry into the next, and no peer's
 extension, Basilisk or Pinocchio, is loaded there: the child refuses to time
 if one is).  Within a group the variants run in interleaved rounds (each
 round runs every variant once, in turn), so a change of the machine's load
-hits all of them alike; a variant's figure is its median wall time over the
-rounds, its ratio the median over the rounds of its time divided by that
+hits all of them alike (a first, untimed round warms up); a variant's figure
+is its median wall time over the rounds, its ratio the median over the rounds of its time divided by that
 same round's baseline.  Before timing, each group checks what it times: the
 outputs leave the motion bit-identical and have the shapes asked for; the
 loads move the panel and a load commanded by flight software moves it as
@@ -99,8 +101,9 @@ def loads_group(duration: float) -> dict:
 
 def paper_panel(duration: float, mode: str):
     """(scenario, fsw callback or None, period): mode "none" (no controller),
-    "compiled" (its MRP PD sampled at 10 Hz in the loop) or "python" (the same
-    law as a 10 Hz Python callback)."""
+    "compiled" (its MRP PD sampled at 10 Hz in the loop), "python" (the same
+    law as a 10 Hz Python callback) or "constant" (a 10 Hz callback returning
+    one constant hub torque: the loop without a law)."""
     sc = load(SCENARIOS / "flexible_panel.toml")
     sim = dataclasses.replace(sc.simulation, duration=duration)
     ctrl = sc.controller
@@ -110,8 +113,11 @@ def paper_panel(duration: float, mode: str):
         return dataclasses.replace(sc, simulation=sim, controller=dataclasses.replace(ctrl, period=0.1)), None, None
     K, P = ctrl.gains(sc.model)
     sigma_RN = ctrl.sigma_RN
+    held = Command(L_B=np.array([1e-3, 0.0, 0.0]))
 
     def fsw(t, state):
+        if mode == "constant":
+            return held
         return Command(L_B=torque(state.sigma_BN, state.omega_BN_B, sigma_RN, K, P))
 
     return dataclasses.replace(sc, simulation=sim, controller=None), fsw, 0.1
@@ -120,7 +126,8 @@ def paper_panel(duration: float, mode: str):
 def fsw_group(duration: float) -> dict:
     return {"compiled-controller-10Hz": lambda: paper_panel(duration, "compiled"),
             "no-controller": lambda: paper_panel(duration, "none"),
-            "python-fsw-10Hz": lambda: paper_panel(duration, "python")}
+            "python-fsw-10Hz": lambda: paper_panel(duration, "python"),
+            "python-fsw-10Hz-constant-command": lambda: paper_panel(duration, "constant")}
 
 
 GROUPS = {"outputs-64": outputs_group, "loads-64": loads_group, "fsw-panel": fsw_group}
@@ -168,12 +175,13 @@ def time_group(group: str, rounds: int, quick: bool) -> dict:
     duration = DURATIONS[group][1 if quick else 0]
     variants = GROUPS[group](duration)
     times = {k: [] for k in variants}
-    for _ in range(rounds):
+    for r in range(rounds + 1):       # round 0 warms up (first calls, caches) and is not kept
         for key, make in variants.items():
             sc, fsw, period = make()
             t0 = time.perf_counter()
             run(sc, fsw=fsw, period=period)
-            times[key].append(time.perf_counter() - t0)
+            if r:
+                times[key].append(time.perf_counter() - t0)
     return times
 
 
@@ -191,10 +199,12 @@ def rows_of(group: str, times: dict, duration: float) -> list[dict]:
                          ratio_vs_baseline=ratio))
     if group == "fsw-panel":   # the Python loop against the run without any controller too
         none = times["no-controller"]
-        py = times["python-fsw-10Hz"]
-        r = statistics.median(a / b for a, b in zip(py, none))
-        print(f"{group}, python-fsw-10Hz against no-controller: {r:.3f}x")
-        rows[-1]["ratio_vs_no_controller"] = r
+        for row in rows:
+            key = row["impl"].removeprefix("kanechain-")
+            if key.startswith("python-fsw"):
+                r = statistics.median(a / b for a, b in zip(times[key], none))
+                print(f"{group}, {key} against no-controller: {r:.3f}x")
+                row["ratio_vs_no_controller"] = r
     return rows
 
 
