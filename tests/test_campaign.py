@@ -85,6 +85,29 @@ def test_same_out_on_a_dask_cluster(reference, tmp_path):
     assert_same_folder(reference, out)
 
 
+def test_a_chunk_s_bytes_do_not_depend_on_how_its_runs_were_written(reference, tmp_path):
+    """Runs written all at once, or a few at a time in any order and with
+    gaps inside a chunk (as after a worker died and its runs went one by
+    one): the same files."""
+    from kanechain.campaign import worker
+    from kanechain.campaign.plan import prepare
+    from kanechain.campaign.store import create
+
+    campaign = Store(reference).campaign()
+    prepared = prepare(campaign)
+    worker.install(campaign)
+    results = [worker.run_one(run) for run in range(RUNS)]
+    whole = create(tmp_path / "whole", campaign, prepared, per_chunk=4)
+    whole.write(results)
+    pieces = create(tmp_path / "pieces", campaign, prepared, per_chunk=4)
+    written = set()
+    for part in ([5, 0, 2], [3], [1, 4]):
+        pieces.write([results[i] for i in part])
+        written.update(part)
+        assert [bool(d) for d in pieces.done()] == [i in written for i in range(RUNS)]
+    assert_same_folder(tmp_path / "whole", tmp_path / "pieces")
+
+
 def test_scenario_of_a_run_reproduces_it_bit_for_bit(reference, tmp_path):
     store = Store(reference)
     for run in (0, 4):
