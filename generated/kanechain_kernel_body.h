@@ -102,28 +102,12 @@ static inline void mv3(const double M[9], const double x[3], double o[3])
     o[2] = M[6] * x[0] + M[7] * x[1] + M[8] * x[2];
 }
 
-/* o = M^T x; o must not alias x */
-static inline void mtv3(const double M[9], const double x[3], double o[3])
-{
-    o[0] = M[0] * x[0] + M[3] * x[1] + M[6] * x[2];
-    o[1] = M[1] * x[0] + M[4] * x[1] + M[7] * x[2];
-    o[2] = M[2] * x[0] + M[5] * x[1] + M[8] * x[2];
-}
-
 /* O = A B; O must not alias A or B */
 static inline void mm3(const double A[9], const double B[9], double O[9])
 {
     for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c)
             O[3 * r + c] = A[3 * r] * B[c] + A[3 * r + 1] * B[3 + c] + A[3 * r + 2] * B[6 + c];
-}
-
-/* O = A B^T; O must not alias A or B */
-static inline void mmt3(const double A[9], const double B[9], double O[9])
-{
-    for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c)
-            O[3 * r + c] = A[3 * r] * B[3 * c] + A[3 * r + 1] * B[3 * c + 1] + A[3 * r + 2] * B[3 * c + 2];
 }
 
 /* O += k (a b^T) */
@@ -263,106 +247,90 @@ static inline int is_identity3(const double E[9])
            && E[0] == 1.0 && E[4] == 1.0 && E[8] == 1.0;
 }
 
-/* [B S_i] = [B P][S_i0 P]^T [S_i0 S_i] from its parent's [B P] and cos, sin theta_i; returns
- * [B S_i0] (dcm_BP itself when [S_i0 P] is the identity, else written into dcm_BS0) */
-/* always_inline: merely inlined, gcc schedules kinematics' loop worse (+4.5% of its
- * instructions at N = 64 under callgrind; forced, -1.2% against the code written in place) */
-static inline __attribute__((always_inline)) const double *
-body_frame(const kc_model *m, int i, const double dcm_BP[9], double c, double s, double dcm_BS0[9],
-           double dcm_BS[9])
+/* x in B components of a vector with components x_k in a frame whose axes are the columns
+ * C[0..2] (B components): sum_k x_k C_k */
+static inline kc_v4 v4_frame_times(const kc_v4 C[3], const double x[3])
 {
+    return C[0] * x[0] + C[1] * x[1] + C[2] * x[2];
+}
+
+/* [B S_i] (its columns: the axes of S_i in B) from the parent's [B P] (columns P) and cos,
+ * sin theta_i, and s_hat_i in B: [B S_i] = [B S_i0][S_i0 S_i] with [B S_i0] = [B P][S_i0 P]^T
+ * (skipped when [S_i0 P] is the identity), column j = sum_k [S_i0 S_i]_kj X_k.  Linear in the
+ * parent's frame: turning its columns about s_B = X s by Rodrigues' formula in B instead
+ * (c X_j + sn s_B x X_j + (1 - c) s_j s_B, 20 fewer instructions) feeds each frame's rounding
+ * back through s_B and the cross product, and at N = 64 the error grew to 1e-10 */
+static inline void body_frame(const kc_model *m, int i, const kc_v4 P[3], double c, double sn, kc_v4 S[3],
+                              kc_v4 *s_B)
+{
+    const double *E = DCM_S0P(i);
+    kc_v4 X[3] = {P[0], P[1], P[2]};
     double Q[9];
-    const double *X = dcm_BP;
     (void)m;
-    if (!is_identity3(DCM_S0P(i))) {
-        mmt3(dcm_BP, DCM_S0P(i), dcm_BS0);
-        X = dcm_BS0;
-    }
-    axis_rotation(S_HAT_S(i), c, s, Q);
-    mm3(X, Q, dcm_BS);
-    return X;
+    if (!is_identity3(E))
+        for (int j = 0; j < 3; ++j) X[j] = v4_frame_times(P, E + 3 * j);   /* row j of [S_i0 P] */
+    axis_rotation(S_HAT_S(i), c, sn, Q);
+    for (int j = 0; j < 3; ++j) S[j] = X[0] * Q[j] + X[1] * Q[3 + j] + X[2] * Q[6 + j];
+    *s_B = v4_frame_times(X, S_HAT_S(i));   /* [S_i0 S_i] s = s */
 }
 
 static void kinematics(const kc_model *m, double *ws, const double omega_BN_B[3],
                        const double *theta, const double *theta_dot)
 {
-    const double *w = omega_BN_B;
+    const kc_v4 w = v4_ld3(omega_BN_B);
     double *cth = KC_TRIG(ws), *sth = cth + N_TOTAL;
-    memcpy(ws + KC_HUB_OMEGA, w, 3 * sizeof(double));
+    memcpy(ws + KC_HUB_OMEGA, omega_BN_B, 3 * sizeof(double));
     sincos_all(theta, N_TOTAL, cth, sth);
     for (int c = 0; c < N_CHAINS; ++c) {
         /* the parent of body 1 is the hub: frame B, hinge "point" B, at rest in B */
-        double dcm_BP[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
-        double r_P[3] = {0.0, 0.0, 0.0};        /* r_{S_{i-1}/B} */
-        double rp_P[3] = {0.0, 0.0, 0.0};       /* r'_{S_{i-1}/B} */
-        double rpp_P[3] = {0.0, 0.0, 0.0};      /* r''_{S_{i-1}/B} at theta'' = 0 */
-        double omega_PB[3] = {0.0, 0.0, 0.0};   /* omega_{S_{i-1}/B} */
-        double alpha_PB[3] = {0.0, 0.0, 0.0};   /* B-frame derivative of omega_{S_{i-1}/B} at theta'' = 0 */
+        kc_v4 P[3] = { {1.0, 0.0, 0.0, 0.0}, {0.0, 1.0, 0.0, 0.0}, {0.0, 0.0, 1.0, 0.0} };   /* [B P]'s columns */
+        kc_v4 r_P = {0};          /* r_{S_{i-1}/B} */
+        kc_v4 rp_P = {0};         /* r'_{S_{i-1}/B} */
+        kc_v4 rpp_P = {0};        /* r''_{S_{i-1}/B} at theta'' = 0 */
+        kc_v4 omega_PB = {0};     /* omega_{S_{i-1}/B} */
+        kc_v4 alpha_PB = {0};     /* B-frame derivative of omega_{S_{i-1}/B} at theta'' = 0 */
         KC_UNROLL
         for (int i = CHAIN_OFFSET(c); i < CHAIN_OFFSET(c + 1); ++i) {
             double *b = KC_BODY(ws, i);
-            double *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *r_Sc = b + KC_BODY_R_SC;
-            double *I = b + KC_BODY_I_SC, *omega_SN = b + KC_BODY_OMEGA_SN;
-            double *rp_Sc = b + KC_BODY_RPRIME_SC, *acc = b + KC_BODY_ACC_BIAS, *alpha = b + KC_BODY_ALPHA_BIAS;
-            double r_SP_B[3], rho[3], dcm_BS0[9], dcm_BS[9], tmp[9], s_thd[3], omega_SB[3];
-            double rp_S[3], rpp_S[3], alpha_SB[3], rpp_Sc[3];
+            kc_v4 S[3], s, T[3], IB[3];
 
             /* Eq. 17: hinge i is fixed in its parent */
-            mv3(dcm_BP, R_SP_P(i), r_SP_B);
-            for (int k = 0; k < 3; ++k) r_S[k] = r_P[k] + r_SP_B[k];
-            /* s in B components is [B S_i0] s, as [S_i0 S_i] s = s */
-            const double *X = body_frame(m, i, dcm_BP, cth[i], sth[i], dcm_BS0, dcm_BS);
-            mv3(X, S_HAT_S(i), s);
-            mv3(dcm_BS, R_SCS_S(i), rho);                       /* r_{Sc_i/S_i} */
-            for (int k = 0; k < 3; ++k) r_Sc[k] = r_S[k] + rho[k];
-            mm3(dcm_BS, I_SC_S(i), tmp);
-            mmt3(tmp, dcm_BS, I);                               /* [B S_i][I][B S_i]^T */
+            const kc_v4 r_SP_B = v4_frame_times(P, R_SP_P(i)), r_S = r_P + r_SP_B;
+            body_frame(m, i, P, cth[i], sth[i], S, &s);
+            const kc_v4 rho = v4_frame_times(S, R_SCS_S(i));            /* r_{Sc_i/S_i} */
+            const kc_v4 r_Sc = r_S + rho;
+            /* [B S_i][I][B S_i]^T: T = [B S_i][I] by columns (column j = sum_k I_kj S_k, I
+             * symmetric), then column (= row) j of the product sum_k [B S_i]_jk T_k */
+            for (int j = 0; j < 3; ++j) T[j] = v4_frame_times(S, I_SC_S(i) + 3 * j);
+            for (int j = 0; j < 3; ++j) IB[j] = T[0] * v4_lane(S[0], j) + T[1] * v4_lane(S[1], j) + T[2] * v4_lane(S[2], j);
 
             /* Eq. 27 */
-            for (int k = 0; k < 3; ++k) {
-                s_thd[k] = s[k] * theta_dot[i];
-                omega_SB[k] = omega_PB[k] + s_thd[k];
-                omega_SN[k] = omega_SB[k] + w[k];
-            }
+            const kc_v4 s_thd = s * theta_dot[i], omega_SB = omega_PB + s_thd;
             /* Eq. 22, recursively: r'_{S_i} = r'_{S_{i-1}} + omega_{S_{i-1}/B} x r_{S_i/S_{i-1}},
              * r'_{Sc_i} = r'_{S_i} + omega_{S_i/B} x r_{Sc_i/S_i} */
-            cross3(omega_PB, r_SP_B, rp_S);
-            for (int k = 0; k < 3; ++k) rp_S[k] += rp_P[k];
-            cross3(omega_SB, rho, rp_Sc);
-            for (int k = 0; k < 3; ++k) rp_Sc[k] += rp_S[k];
+            const kc_v4 d_S = v4_cross(omega_PB, r_SP_B), d_Sc = v4_cross(omega_SB, rho);
+            const kc_v4 rp_S = rp_P + d_S, rp_Sc = rp_S + d_Sc;
             /* B-frame accelerations at theta'' = 0: the sums over j of Eqs. 26, 30 */
-            cross3(omega_PB, s_thd, alpha_SB);                  /* s_i is fixed in the parent */
-            for (int k = 0; k < 3; ++k) alpha_SB[k] += alpha_PB[k];
-            cross3(alpha_PB, r_SP_B, rpp_S);
-            {
-                double d[3];
-                for (int k = 0; k < 3; ++k) d[k] = rp_S[k] - rp_P[k];   /* omega_{S_{i-1}/B} x r_{S_i/S_{i-1}} */
-                add_cross3(1.0, omega_PB, d, rpp_S);
-                for (int k = 0; k < 3; ++k) {
-                    rpp_S[k] += rpp_P[k];
-                    d[k] = rp_Sc[k] - rp_S[k];                           /* omega_{S_i/B} x r_{Sc_i/S_i} */
-                }
-                cross3(alpha_SB, rho, rpp_Sc);
-                add_cross3(1.0, omega_SB, d, rpp_Sc);
-                for (int k = 0; k < 3; ++k) rpp_Sc[k] += rpp_S[k];
-            }
+            const kc_v4 alpha_SB = alpha_PB + v4_cross(omega_PB, s_thd);   /* s_i is fixed in the parent */
+            const kc_v4 rpp_S = rpp_P + v4_cross(alpha_PB, r_SP_B) + v4_cross(omega_PB, d_S);
+            const kc_v4 rpp_Sc = rpp_S + v4_cross(alpha_SB, rho) + v4_cross(omega_SB, d_Sc);
             /* Eq. 30 at omegadot_B = theta'' = 0: omega_{S_i/B}' + omega_B x omega_{S_i/B} */
-            cross3(w, omega_SB, alpha);
-            for (int k = 0; k < 3; ++k) alpha[k] += alpha_SB[k];
+            const kc_v4 alpha = alpha_SB + v4_cross(w, omega_SB);
             /* Eq. 26 at rddot_B = omegadot_B = theta'' = 0: r'' + 2 omega_B x r' + omega_B x (omega_B x r) */
-            {
-                double wr[3];
-                cross3(w, r_Sc, wr);
-                cross3(w, wr, acc);
-                add_cross3(2.0, w, rp_Sc, acc);
-                for (int k = 0; k < 3; ++k) acc[k] += rpp_Sc[k];
-            }
+            const kc_v4 acc = rpp_Sc + v4_cross(w, v4_cross(w, r_Sc) + rp_Sc * 2.0);
 
-            memcpy(dcm_BP, dcm_BS, sizeof dcm_BP);
-            for (int k = 0; k < 3; ++k) {
-                r_P[k] = r_S[k]; rp_P[k] = rp_S[k]; rpp_P[k] = rpp_S[k];
-                omega_PB[k] = omega_SB[k]; alpha_PB[k] = alpha_SB[k];
-            }
+            v4_st3(b + KC_BODY_S, s);
+            v4_st3(b + KC_BODY_R_S, r_S);
+            v4_st3(b + KC_BODY_R_SC, r_Sc);
+            for (int j = 0; j < 3; ++j) v4_st3(b + KC_BODY_I_SC + 3 * j, IB[j]);
+            v4_st3(b + KC_BODY_OMEGA_SN, omega_SB + w);
+            v4_st3(b + KC_BODY_RPRIME_SC, rp_Sc);
+            v4_st3(b + KC_BODY_ACC_BIAS, acc);
+            v4_st3(b + KC_BODY_ALPHA_BIAS, alpha);
+
+            for (int j = 0; j < 3; ++j) P[j] = S[j];
+            r_P = r_S; rp_P = rp_S; rpp_P = rpp_S;
+            omega_PB = omega_SB; alpha_PB = alpha_SB;
         }
     }
 }
@@ -374,11 +342,12 @@ static void body_frames(const kc_model *m, const double *ws, double *dcm_BS)
 {
     const double *cth = KC_TRIG(ws), *sth = cth + N_TOTAL;
     for (int c = 0; c < N_CHAINS; ++c) {
-        double dcm_BP[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}, dcm_BS0[9];
+        kc_v4 P[3] = { {1.0, 0.0, 0.0, 0.0}, {0.0, 1.0, 0.0, 0.0}, {0.0, 0.0, 1.0, 0.0} }, S[3], s, R[3];
         for (int i = CHAIN_OFFSET(c); i < CHAIN_OFFSET(c + 1); ++i) {
-            double *out = dcm_BS + 9 * (size_t)i;
-            body_frame(m, i, dcm_BP, cth[i], sth[i], dcm_BS0, out);
-            memcpy(dcm_BP, out, sizeof dcm_BP);
+            body_frame(m, i, P, cth[i], sth[i], S, &s);
+            v4_transpose(S, R);                                     /* the rows of [B S_i] */
+            for (int j = 0; j < 3; ++j) v4_st3(dcm_BS + 9 * (size_t)i + 3 * j, R[j]);
+            for (int j = 0; j < 3; ++j) P[j] = S[j];
         }
     }
 }
@@ -465,19 +434,23 @@ static inline void body_inertia_rows(const double *b, kc_v4 I[3])
 
 /* An articulated inertia about a point P, in [moment about P; force] = [[J, H], [H^T, M]]
  * [omegadot; a_P] + [n; f], moved to the point Q with r = r_{P/Q}:
- * H_Q = H + [r~]M, J_Q = J - H[r~] + [r~]H^T - [r~]M[r~] = J - H_Q[r~] - (H[r~])^T, n_Q = n + r x f
- * (J and M symmetric).  Matrices as their rows: row k of X[r~] is X_k x r, and row k of [r~]M
- * is sum_j [r~]_kj M_j. */
+ * H_Q = H + [r~]M, J_Q = J - H[r~] + [r~]H^T - [r~]M[r~] = J - (L + L^T) with
+ * L = (H + [r~]M / 2)[r~], n_Q = n + r x f (J and M symmetric).  Matrices as their rows: row k
+ * of X[r~] is X_k x r, and row k of [r~]M is sum_j [r~]_kj M_j.  L + L^T is symmetric to the
+ * last bit, so J stays so (J's rows are read as its columns). */
 static inline void shift_articulated(kc_v4 J[3], kc_v4 H[3], const kc_v4 M[3], kc_v4 *n, kc_v4 f, kc_v4 r)
 {
     const kc_v4 rx = v4_lane(r, 0), ry = v4_lane(r, 1), rz = v4_lane(r, 2);
-    kc_v4 K[3], KT[3];
-    for (int k = 0; k < 3; ++k) K[k] = v4_cross(H[k], r);         /* H [r~] */
-    v4_transpose(K, KT);
-    H[0] += M[2] * ry - M[1] * rz;                              /* [r~] rows: (0, -z, y), */
-    H[1] += M[0] * rz - M[2] * rx;                              /* (z, 0, -x), (-y, x, 0) */
-    H[2] += M[1] * rx - M[0] * ry;
-    for (int k = 0; k < 3; ++k) J[k] -= v4_cross(H[k], r) + KT[k];
+    kc_v4 W[3], L[3], LT[3];
+    W[0] = M[2] * ry - M[1] * rz;                               /* [r~] rows: (0, -z, y), */
+    W[1] = M[0] * rz - M[2] * rx;                               /* (z, 0, -x), (-y, x, 0) */
+    W[2] = M[1] * rx - M[0] * ry;
+    for (int k = 0; k < 3; ++k) L[k] = v4_cross(H[k] + W[k] * 0.5, r);
+    v4_transpose(L, LT);
+    for (int k = 0; k < 3; ++k) {
+        J[k] -= L[k] + LT[k];
+        H[k] += W[k];
+    }
     *n += v4_cross(r, f);
 }
 
@@ -503,7 +476,7 @@ static int chain_articulated(const kc_model *m, double *ws, int c, double J0[9],
         {
             const kc_v4 mrho = rho * mi, mr2 = v4_splat(mi * v4_dot(rho, rho));
             for (int k = 0; k < 3; ++k) {
-                J[k] += I[k] + KC_E[k] * mr2 - rho * v4_lane(mrho, k);
+                J[k] += I[k] + KC_E[k] * mr2 - (rho * v4_lane(rho, k)) * mi;   /* symmetric: rho_j rho_k */
                 M[k] += KC_E[k] * mi;
             }
             H[0] += V4_SWZ(mrho, 2, 2, 1) * (kc_v4){0.0, -1.0, 1.0, 0.0};
@@ -525,16 +498,17 @@ static int chain_articulated(const kc_model *m, double *ws, int c, double J0[9],
                 b[KC_BODY_ART_DINV] = 0.0;
             } else {
                 if (!(D > 0.0)) return 1;
-                const double Dinv = 1.0 / D;
-                const kc_v4 Wa = Ua * Dinv, Wl = Ul * Dinv;
+                /* J, M -= V V^T with V = U / sqrt(D): symmetric to the last bit, as V_j V_k = V_k V_j */
+                const double Dinv = 1.0 / D, q = sqrt(Dinv);
+                const kc_v4 Wa = Ua * Dinv, Va = Ua * q, Vl = Ul * q;
                 b[KC_BODY_ART_DINV] = Dinv;
                 for (int k = 0; k < 3; ++k) {
-                    J[k] -= Ua * v4_lane(Wa, k);
+                    J[k] -= Va * v4_lane(Va, k);
                     H[k] -= Ul * v4_lane(Wa, k);
-                    M[k] -= Ul * v4_lane(Wl, k);
+                    M[k] -= Vl * v4_lane(Vl, k);
                 }
                 n += Wa * e;
-                f += Wl * e;
+                f += Ul * (e * Dinv);
             }
         }
         /* to the parent's hinge, or to B for the first body */

@@ -14,8 +14,9 @@ Targets (issue 3): <= 1e-12 for both solvers at random general models with
 N <= 16 per chain; on the 64-subpanel benchmark chain (angles zero or small,
 where cond(M_theta) is ~2.5e7, or random within +-1 rad, cond 5.3e6) <= 1e-11
 for the recursive (default) solve and <= 1e-9 for the dense Cholesky one.
-Measured (issue 9): general models <= 5.1e-15 (recursive) and <= 3.2e-14
-(dense); the 64-chain <= 1.1e-14 (recursive), and 1.5e-11 straight, 2.5e-10
+Measured (issue 9): general models <= 7.1e-15 (recursive) and <= 3.2e-14
+(dense); the 64-chain <= 2.4e-14 (recursive; 1.3e-14 to 5.4e-14 over six more
+random-angle states), and 1.5e-11 straight, 2.5e-10
 at random angles (dense): the dense solve's accuracy limit, from cond(M_theta)
 and the cancellation in assembling the hub's 6x6 system (Eqs. 52-57) from
 the rigid totals and the effector solutions; the Kernel and integrate say so.
