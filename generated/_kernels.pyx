@@ -113,7 +113,7 @@ cdef class Kernel:
         hub's system from Eqs. 52-57).  Use "recursive" for long chains: the dense solve's error
         grows with cond(M_theta) and with the cancellation in assembling the hub's 6x6 system;
         on the 64-subpanel benchmark chain it is 1.5e-11 relative straight (cond(M_theta) =
-        2.5e7) and 2.5e-10 at random angles of +-1 rad (cond 5.3e6), against 1.1e-14 for the
+        2.5e7) and 2.5e-10 at random angles of +-1 rad (cond 5.3e6), against 2.4e-14 for the
         recursive solve (tests/test_kernel_highprec.py)."""
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {sorted(SOLVERS)}, got {solver!r}")

@@ -18,7 +18,7 @@ extern "C" {
 #define KC_SOLVER_RECURSIVE 0  /* articulated-body solve of Eq. 12, O(N) (default) */
 #define KC_SOLVER_DENSE 1      /* composite-body M_theta and one Cholesky with 7 right-hand sides;
                                   less accurate on long chains: 2.5e-10 relative at N = 64 on the
-                                  benchmark chain, where the recursive solve is within 1.1e-14 */
+                                  benchmark chain, where the recursive solve is within 2.4e-14 */
 #define KC_API_CAPSULE_NAME "kanechain.kc_api"
 #define KC_GENERATOR_VERSION "kanechain-codegen 1"
 

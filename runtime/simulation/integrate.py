@@ -111,7 +111,7 @@ def workspace_layout() -> tuple:
 def build(scenario: Scenario, solver: str = "recursive", watch: bool = True):
     """The compiled loop's Simulator for this scenario (not yet started).  ``solver`` is the
     kernel's (``Kernel``): keep the default "recursive" for long chains, where "dense" is
-    less accurate (2.5e-10 relative at N = 64 on the benchmark chain against 1.1e-14).
+    less accurate (2.5e-10 relative at N = 64 on the benchmark chain against 2.4e-14).
     ``watch``: the divergence watch on the quantities the scenario conserves
     (off under flight software, whose commands the scenario does not show)."""
     sim = scenario.simulation
