@@ -45,6 +45,8 @@ cdef extern from "kanechain_kernel.h" nogil:
     void kc_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta, double *ABC_star)
     void kc_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta)
     void kc_hub_system(const kc_model *m, const double *ws, double *A, double *B, double *C, double *D, double *v_trans, double *v_rot)
+    size_t kc_jacobian_workspace_doubles(const kc_model *m)
+    int kc_jacobian(const kc_model *m, double *ws, double *jws, const double *omega_BN_B, const double *theta, const double *theta_dot, const double *F_B, const double *L_B, const double *u, double *rddot_BN_B, double *omegadot_BN_B, double *theta_ddot, double *J)
 
 SOLVERS = {"recursive": KC_SOLVER_RECURSIVE, "dense": KC_SOLVER_DENSE}
 GENERATOR_VERSION = "kanechain-codegen 1"
@@ -317,3 +319,33 @@ cdef class Kernel:
         kc_hub_system(&self.m, &self._ws[0], &A[0, 0], &B[0, 0], &C[0, 0], &D[0, 0], &vT[0], &vR[0])
         return dict(A=np.asarray(A), B=np.asarray(B), C=np.asarray(C), D=np.asarray(D),
                     v_trans=np.asarray(vT), v_rot=np.asarray(vR))
+
+    def jacobian(self, omega, theta, theta_dot, u=None, F_B=None, L_B=None):
+        """(accelerations, J): the accelerations (rddot_BN_B, omegadot_BN_B, theta_ddot) as one
+        array of 6 + n, and their exact Jacobian J, (6 + n) x (9 + 3 n), with respect to
+        (omega_BN_B, theta, theta_dot, F_B, L_B, u) in that column order (kanechain_jacobian_body.h);
+        locked hinges' rows are zero.  u, F_B, L_B default to zero."""
+        cdef int n = self.n_total, status
+        cdef const double[::1] w = np.ascontiguousarray(omega, dtype=np.float64)
+        cdef const double[::1] th = np.ascontiguousarray(theta, dtype=np.float64)
+        cdef const double[::1] thd = np.ascontiguousarray(theta_dot, dtype=np.float64)
+        cdef const double[::1] uu = np.ascontiguousarray(self._zeros_n if u is None else u, dtype=np.float64)
+        cdef const double[::1] F = np.ascontiguousarray(self._zeros_3 if F_B is None else F_B, dtype=np.float64)
+        cdef const double[::1] L = np.ascontiguousarray(self._zeros_3 if L_B is None else L_B, dtype=np.float64)
+        if w.shape[0] != 3 or F.shape[0] != 3 or L.shape[0] != 3:
+            raise ValueError("omega, F_B and L_B must have 3 entries")
+        if th.shape[0] != n or thd.shape[0] != n or uu.shape[0] != n:
+            raise ValueError(f"theta, theta_dot and u must have {n} entries")
+        acc_arr = np.empty(6 + n)
+        J_arr = np.empty((6 + n, 9 + 3 * n))
+        jws_arr = np.empty(kc_jacobian_workspace_doubles(&self.m) + 1)
+        cdef double[::1] acc = acc_arr, jws = jws_arr
+        cdef double[:, ::1] J = J_arr
+        cdef double dummy = 0.0
+        with nogil:
+            status = kc_jacobian(&self.m, &self._ws[0], &jws[0], &w[0], &th[0] if n else &dummy,
+                                          &thd[0] if n else &dummy, &F[0], &L[0], &uu[0] if n else &dummy,
+                                          &acc[0], &acc[3], &acc[6] if n else &dummy, &J[0, 0])
+        if status:
+            self._check(status)
+        return acc_arr, J_arr

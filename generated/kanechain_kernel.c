@@ -2,7 +2,8 @@
  * generator: kanechain-codegen 1 */
 
 /* The general kernel: any number of chains of any length, the model read from kc_model at run
- * time.  The computation is kanechain_kernel_body.h, shared with the specialized kernels. */
+ * time.  The computation is kanechain_kernel_body.h, shared with the specialized kernels,
+ * and its exact Jacobian, kanechain_jacobian_body.h. */
 #include "kanechain_kernel.h"
 
 #define KC_FN(name) kc_##name
@@ -23,6 +24,7 @@
 #define KC_UNROLL
 
 #include "kanechain_kernel_body.h"
+#include "kanechain_jacobian_body.h"
 
 const kc_api kc_api_table = {
     kc_workspace_doubles,
@@ -31,4 +33,6 @@ const kc_api kc_api_table = {
     kc_dynamics,
     kc_energy_momentum,
     kc_body_frames,
+    kc_jacobian_workspace_doubles,
+    kc_jacobian,
 };

@@ -54,6 +54,10 @@ void kc_effector_terms(const kc_model *m, double *ws, int chain, double *M_theta
 void kc_effector_solution(const kc_model *m, const double *ws, int chain, double *ABC_theta);
 /* After kc_dynamics: the hub's 6x6 system of Eq. 13 (Eqs. 52-57), row-major. */
 void kc_hub_system(const kc_model *m, const double *ws, double A[9], double B[9], double C[9], double D[9], double v_trans[3], double v_rot[3]);
+/* Length of the Jacobian workspace kc_jacobian takes besides the kernel's. */
+size_t kc_jacobian_workspace_doubles(const kc_model *m);
+/* Both phases and the exact Jacobian J (6 + n rows: rddot_BN_B, omegadot_BN_B, theta_ddot; row-major) of the accelerations with respect to the 9 + 3 n columns omega_BN_B, theta, theta_dot, F_B, L_B, u; locked rows are zero.  Returns as kc_dynamics. */
+int kc_jacobian(const kc_model *m, double *ws, double *jws, const double omega_BN_B[3], const double *theta, const double *theta_dot, const double F_B[3], const double L_B[3], const double *u, double rddot_BN_B[3], double omegadot_BN_B[3], double *theta_ddot, double *J);
 
 typedef struct kc_api { /* pointers to the functions above, for other extension modules */
     size_t (*workspace_doubles)(const kc_model *);
@@ -62,6 +66,8 @@ typedef struct kc_api { /* pointers to the functions above, for other extension 
     int (*dynamics)(const kc_model *, double *, const double *, const double *, const double *, double *, double *, double *);
     void (*energy_momentum)(const kc_model *, const double *, double *, double *);
     void (*body_frames)(const kc_model *, const double *, double *);
+    size_t (*jacobian_workspace_doubles)(const kc_model *);
+    int (*jacobian)(const kc_model *, double *, double *, const double *, const double *, const double *, const double *, const double *, const double *, double *, double *, double *, double *);
 } kc_api;
 
 /* The table the capsule "kanechain.kc_api" of kanechain.generated._kernels holds. */

@@ -108,4 +108,19 @@ FUNCTIONS = (
              "After kc_dynamics: the hub's 6x6 system of Eq. 13 (Eqs. 52-57), row-major."),
 )
 
-API_TABLE = tuple(f for f in FUNCTIONS if f.in_api_table)
+JACOBIAN_FUNCTIONS = (
+    Function("jacobian_workspace_doubles", "size_t", (MODEL,),
+             "Length of the Jacobian workspace kc_jacobian takes besides the kernel's.", True),
+    Function("jacobian", "int",
+             (MODEL, WS, Arg("double", "jws", pointer=True), Arg("const double", "omega_BN_B", 3),
+              Arg("const double", "theta", pointer=True), Arg("const double", "theta_dot", pointer=True),
+              Arg("const double", "F_B", 3), Arg("const double", "L_B", 3), Arg("const double", "u", pointer=True),
+              Arg("double", "rddot_BN_B", 3), Arg("double", "omegadot_BN_B", 3),
+              Arg("double", "theta_ddot", pointer=True), Arg("double", "J", pointer=True)),
+             "Both phases and the exact Jacobian J (6 + n rows: rddot_BN_B, omegadot_BN_B, theta_ddot; row-major)"
+             " of the accelerations with respect to the 9 + 3 n columns omega_BN_B, theta, theta_dot, F_B, L_B, u;"
+             " locked rows are zero.  Returns as kc_dynamics.", True),
+)
+"""The exact Jacobian (kanechain_jacobian_body.h), in the general kernel only."""
+
+API_TABLE = tuple(f for f in FUNCTIONS + JACOBIAN_FUNCTIONS if f.in_api_table)

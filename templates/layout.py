@@ -67,3 +67,26 @@ def offsets(slots) -> list[dict]:
 
 def block_size(slots) -> int:
     return sum(s.size for s in slots)
+
+
+JACOBIAN_LANES = 8
+"""Directions the Jacobian propagates at once: one AVX-512 register of doubles, two of AVX2."""
+
+JBODY_SLOTS = (
+    # the inverse dynamics at the solved accelerations
+    Slot("OMEGA_SB", 3, "omega_{S_i/B}", "Eq. 27"),
+    Slot("ALPHA_SB", 3, "B-frame derivative of omega_{S_i/B}, theta_ddot included", "Eq. 30"),
+    Slot("RPRIME_SC", 3, "r'_{Sc_i/B}", "Eq. 22"),
+    Slot("OMEGA_SN", 3, "omega_{S_i/N}", "Eq. 27"),
+    Slot("ALPHA_SN", 3, "omegadot_{S_i/N}", "Eq. 30"),
+    Slot("F", 3, "inertia force m_i rddot_{Sc_i/N}", "Eq. 26"),
+    Slot("N_B", 3, "inertia moment about B of body i"),
+    Slot("F_SUM", 3, "sum of F over bodies i..N of the chain"),
+    Slot("N_SUM", 3, "sum of N_B over bodies i..N of the chain"),
+    # tangents, JACOBIAN_LANES directions each, [component][lane]
+    Slot("D_S", 3 * JACOBIAN_LANES, "tangent of s_hat_i"),
+    Slot("D_R_S", 3 * JACOBIAN_LANES, "tangent of r_{S_i/B}"),
+    Slot("D_N_B", 3 * JACOBIAN_LANES, "tangent of N_B"),
+    Slot("D_F", 3 * JACOBIAN_LANES, "tangent of F"),
+    Slot("E", JACOBIAN_LANES, "solve of M^-1: hinge torque less the articulated bias, per column", "Eq. 12"),
+)

@@ -24,6 +24,7 @@ HEADER = "kanechain_kernel.h"
 SPECIAL_HEADER = "kanechain_special.h"
 SYMPY_HEADER = "kanechain_sympy.h"
 BODY = "kanechain_kernel_body.h"
+JACOBIAN_BODY = "kanechain_jacobian_body.h"
 
 
 def environment() -> jinja2.Environment:
@@ -45,11 +46,15 @@ def generic_kernel_data() -> dict:
         header=HEADER,
         capsule_name=CAPSULE_NAME,
         functions=api.FUNCTIONS,
+        jacobian_functions=api.JACOBIAN_FUNCTIONS,
         api_table=api.API_TABLE,
         hub_slots=layout.offsets(layout.HUB_SLOTS),
         hub_doubles=layout.block_size(layout.HUB_SLOTS),
         body_slots=layout.offsets(layout.BODY_SLOTS),
         body_doubles=layout.block_size(layout.BODY_SLOTS),
+        lanes=layout.JACOBIAN_LANES,
+        jbody_slots=layout.offsets(layout.JBODY_SLOTS),
+        jbody_doubles=layout.block_size(layout.JBODY_SLOTS),
         spec=None,
     )
 
@@ -68,6 +73,7 @@ def outputs() -> dict[str, str]:
     files = {
         HEADER: env.get_template("kanechain_kernel.h.jinja").render(data),
         BODY: env.get_template("kanechain_kernel_body.h.jinja").render(data),
+        JACOBIAN_BODY: env.get_template("kanechain_jacobian_body.h.jinja").render(data, functions=api.JACOBIAN_FUNCTIONS),
         "kanechain_kernel.c": env.get_template("kanechain_kernel.c.jinja").render(data),
         "_kernels.pyx": env.get_template("_kernels.pyx.jinja").render(data),
     }
