@@ -26,6 +26,7 @@ cdef extern from "integrator.h" nogil:
         void (*body_frames)(const kc_model *, const double *, double *) noexcept nogil
         int (*dynamics)(const kc_model *, double *, const double *, const double *, const double *,
                         double *, double *, double *) noexcept nogil
+        size_t (*jacobian_workspace_doubles)(const kc_model *) noexcept nogil
     ctypedef struct kc_actuator:
         double u_max, u_min, P_max, Omega_max, f_coulomb, f_static, beta_static, Omega_lc, law
     ctypedef struct kc_hinges:
@@ -97,6 +98,7 @@ cdef extern from "integrator.h" nogil:
         unsigned char *out_locked
         double *out_loads
         double *scratch
+        double *jac_scratch
         double *ws
         double *u
         double *x
@@ -112,7 +114,7 @@ cdef extern from "integrator.h" nogil:
     int KC_RK4, KC_DOPRI5
     int KC_AUX_R_CN, KC_AUX_V_CN, KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT
     int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_L_EXT, KC_AUX_F_EXT, KC_AUX_V_GG, KC_AUX_N
-    int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP, KC_ERR_DRIFT
+    int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP, KC_ERR_DRIFT, KC_ERR_JACOBIAN
     int KC_WATCH_E_ORB, KC_WATCH_H_ORB, KC_WATCH_E_ROT, KC_WATCH_H_ROT, KC_LOAD_ROW
     int kc_sim_nx(const kc_sim *s)
     size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles)
@@ -129,6 +131,8 @@ cdef extern from "integrator.h" nogil:
     void kc_sim_inputs_changed(kc_sim *s)
     void kc_sim_init(kc_sim *s)
     void kc_motor_command(const kc_sim *s, double t, double *u)
+    int kc_sim_jacobian(kc_sim *s, double t, const double *x, double *A, double *B)
+    size_t kc_sim_jacobian_doubles(const kc_sim *s)
 
 AUX_N = KC_AUX_N
 LOAD_ROW = KC_LOAD_ROW      # per load in a recorded row: F_N, T_N, r_PN_N
@@ -151,6 +155,7 @@ ERRORS = {
     KC_ERR_NONFINITE: "the state became NaN or infinite (step too large for this model?)",
     KC_ERR_STEP: "the adaptive step size fell below round-off",
     KC_ERR_DRIFT: "a conserved quantity moved more than the divergence bound per step",
+    KC_ERR_JACOBIAN: "the Jacobian of loads on bodies ([[load]]) is not implemented",
 }
 
 
@@ -179,7 +184,7 @@ cdef class Simulator:
     cdef object _keep
     cdef public object out_t, out_x, out_aux, out_ref, out_motor, out_locked, out_loads
     cdef readonly object locked, u_cmd   # changed in place only: the loop points into them
-    cdef double[::1] _scratch
+    cdef double[::1] _scratch, _jac_scratch
     cdef int[::1] _stribeck
     cdef kc_body_load *_loads       # n_loads (at least one), PyMem_Calloc'd
     cdef public int nx, n_total, n_loads
@@ -279,7 +284,7 @@ cdef class Simulator:
         self.s.gradient = gradient
         if (gradient or self.n_loads) and layout is None:
             raise ValueError("the gravity gradient and body loads need the workspace layout")
-        if layout is not None:
+        if layout is not None:   # the gradient, body loads and the Jacobian's gravity read the bodies' places
             (self.s.layout.hub, self.s.layout.body, self.s.layout.s, self.s.layout.r_s,
              self.s.layout.r_sc, self.s.layout.i_sc) = layout
         for i in range(3):
@@ -327,6 +332,8 @@ cdef class Simulator:
         self._scratch = np.zeros(kc_sim_scratch_doubles(self.s.model, api.workspace_doubles(self.s.model)))
         self.s.scratch = &self._scratch[0]
         kc_sim_init(&self.s)
+        self._jac_scratch = np.zeros(kc_sim_jacobian_doubles(&self.s))
+        self.s.jac_scratch = &self._jac_scratch[0]
 
     def __dealloc__(self):
         PyMem_Free(self._loads)
@@ -355,6 +362,22 @@ cdef class Simulator:
         if rc:
             raise RuntimeError(ERRORS.get(rc, f"error {rc}"))
         return out
+
+    def jacobian(self, double t, x):
+        """(A, B): the exact Jacobians of ``derivative(t, x)`` with respect to the state and to the
+        inputs (L_B, F_N, every hinge's applied motor torque); kc_sim_jacobian, integrator.h."""
+        cdef double[::1] xv = np.array(x, dtype=float)
+        if xv.shape[0] != self.nx:
+            raise ValueError(f"x: expected {self.nx} numbers")
+        A = np.zeros((self.nx, self.nx))
+        B = np.zeros((self.nx, 6 + self.n_total))
+        cdef double[:, ::1] Av = A, Bv = B
+        cdef int rc
+        with nogil:
+            rc = kc_sim_jacobian(&self.s, t, &xv[0], &Av[0, 0], &Bv[0, 0])
+        if rc:
+            raise RuntimeError(ERRORS.get(rc, f"error {rc}"))
+        return A, B
 
     def record(self, double t, x):
         """(state row, aux row, reference row, motor row) of the trajectory at (t, x)."""

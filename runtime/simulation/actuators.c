@@ -61,23 +61,42 @@ static double stribeck_force(const kc_actuator *a, double w) {
            a->f_coulomb * tanh(w * 10.0 / a->beta_static);
 }
 
+/* the Stribeck flag at this stage: set near rest, kept while the speed magnitude does not fall
+ * (sign of Omega and of its change since the step began not opposite) */
+static int stribeck_flag(const kc_actuator *a, double Omega, double Omega_before, int flag) {
+    int on = a->beta_static > 0.0;
+    if (fabs(Omega) < 0.1 * a->Omega_lc && on) flag = 1;
+    double s_w = sign(Omega), s_dw = sign(Omega - Omega_before);
+    return (flag && fabs(s_w - s_dw) < 2.0 && on) ? 1 : 0;
+}
+
 double kc_friction(const kc_actuator *a, double Omega, double Omega_before, int *stribeck) {
     const double w_lc = a->Omega_lc;
-    int on = a->beta_static > 0.0;
-    /* the flag: set near rest, kept while the speed magnitude does not fall
-     * (sign of Omega and of its change since the step began not opposite) */
-    if (fabs(Omega) < 0.1 * w_lc && on) *stribeck = 1;
-    double s_w = sign(Omega), s_dw = sign(Omega - Omega_before);
-    *stribeck = (*stribeck && fabs(s_w - s_dw) < 2.0 && on) ? 1 : 0;
+    *stribeck = stribeck_flag(a, Omega, Omega_before, *stribeck);
     double f, f_lc;
     if (*stribeck) {
         f = stribeck_force(a, Omega);
         f_lc = stribeck_force(a, w_lc);
     } else {
-        f = s_w * a->f_coulomb;
+        f = sign(Omega) * a->f_coulomb;
         f_lc = a->f_coulomb;
     }
     /* the ramp below the limit-cycle speed */
     if (fabs(Omega) < w_lc) f = f_lc / w_lc * Omega;
     return -f;
+}
+
+/* d stribeck_force / d w */
+static double stribeck_slope(const kc_actuator *a, double w) {
+    double q = w / a->beta_static, th = tanh(w * 10.0 / a->beta_static);
+    return sqrt(2.0 * exp(1.0)) * (a->f_static - a->f_coulomb) * exp(-q * q / 2.0) * (1.0 - q * q) /
+               (a->beta_static * sqrt(2.0)) +
+           a->f_coulomb * (1.0 - th * th) * 10.0 / a->beta_static;
+}
+
+double kc_friction_slope(const kc_actuator *a, double Omega, double Omega_before, int stribeck) {
+    const double w_lc = a->Omega_lc;
+    int flag = stribeck_flag(a, Omega, Omega_before, stribeck);
+    if (fabs(Omega) < w_lc) return -(flag ? stribeck_force(a, w_lc) : a->f_coulomb) / w_lc;
+    return flag ? -stribeck_slope(a, Omega) : 0.0;   /* Coulomb: a constant beyond the ramp */
 }

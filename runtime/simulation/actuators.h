@@ -41,6 +41,11 @@ double kc_limit_motor(const kc_actuator *a, double u, double Omega);
  * *stribeck the Stribeck flag, which this call updates as Basilisk does */
 double kc_friction(const kc_actuator *a, double Omega, double Omega_before, int *stribeck);
 
+/* d kc_friction / d Omega at this stage's Stribeck flag (from Omega_before and the flag held,
+ * which it does not change): the slope of the branch in force; zero for the Coulomb constant
+ * beyond the ramp, and at Omega = 0 without a ramp (the jump is not differentiated) */
+double kc_friction_slope(const kc_actuator *a, double Omega, double Omega_before, int stribeck);
+
 /* 1 when a limits the motor command */
 int kc_has_limits(const kc_actuator *a);
 /* 1 when a has friction kc_friction evaluates at every stage */

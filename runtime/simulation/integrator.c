@@ -387,21 +387,19 @@ void kc_sim_load_row(kc_sim *s, double t, const double *x, double *row) {
     }
 }
 
-/* xdot at (t, x) for the hinge torques s->u, the given hub loads and the body
- * loads at t (or as recorded in load_rows) */
-static int accelerations(kc_sim *s, double t, const double *x, const double L_B_in[3], const double F_N[3],
-                         const double *load_rows, double *xdot) {
+/* Phase 1 of the kernel at x, [BN], the hub loads in B and gravity: F_B = [BN] F_N, L_B = L_B_in,
+ * the loads on bodies at t (or as recorded in load_rows), point-mass gravity at C as the uniform
+ * field g_N (N components), and with the gradient each body's share added into F_B, L_B and the
+ * hinge torques s->u */
+static void stage_loads(kc_sim *s, double t, const double *x, const double L_B_in[3], const double F_N[3],
+                        const double *load_rows, double BN[9], double F_B[3], double L_B[3], double g_N[3]) {
     const kc_model *m = s->model;
     const int n = m->n_total;
-    const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA;
-    const double *theta = x + X_THETA, *theta_dot = x + X_THETA + n;
     double *ws = s->ws;
-    double BN[9], F_B[3], L_B[3], g_N[3] = {0.0, 0.0, 0.0};
-    double rddot_B[3], rddot_N[3];
-
-    memcpy(L_B, L_B_in, sizeof L_B);
-    s->api->kinematics(m, ws, omega, theta, theta_dot);
-    mrp_to_dcm(sigma, BN);
+    memcpy(L_B, L_B_in, 3 * sizeof(double));
+    g_N[0] = g_N[1] = g_N[2] = 0.0;
+    s->api->kinematics(m, ws, x + X_OMEGA, x + X_THETA, x + X_THETA + n);
+    mrp_to_dcm(x + X_SIGMA, BN);
     mat_vec(BN, F_N, F_B);
     if (s->in.n_loads) body_loads(s, t, BN, load_rows, F_B, L_B, s->u);
     if (s->mu > 0.0) { /* point-mass gravity at C, a uniform field on every body */
@@ -419,7 +417,19 @@ static int accelerations(kc_sim *s, double t, const double *x, const double L_B_
             gravity_gradient(s, r_B, g_B, F_B, L_B, s->u);
         }
     }
-    if (s->api->dynamics(m, ws, F_B, L_B, s->u, rddot_B, xdot + X_OMEGA, xdot + X_THETA + n) != 0)
+}
+
+/* xdot at (t, x) for the hinge torques s->u, the given hub loads and the body
+ * loads at t (or as recorded in load_rows) */
+static int accelerations(kc_sim *s, double t, const double *x, const double L_B_in[3], const double F_N[3],
+                         const double *load_rows, double *xdot) {
+    const kc_model *m = s->model;
+    const int n = m->n_total;
+    const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA, *theta_dot = x + X_THETA + n;
+    double BN[9], F_B[3], L_B[3], g_N[3], rddot_B[3], rddot_N[3];
+
+    stage_loads(s, t, x, L_B_in, F_N, load_rows, BN, F_B, L_B, g_N);
+    if (s->api->dynamics(m, s->ws, F_B, L_B, s->u, rddot_B, xdot + X_OMEGA, xdot + X_THETA + n) != 0)
         return KC_ERR_FACTOR;
     mat_T_vec(BN, rddot_B, rddot_N);
     for (int i = 0; i < 3; ++i) {
@@ -786,4 +796,364 @@ int kc_sim_start(kc_sim *s, const double *x0) {
 
 int kc_sim_advance(kc_sim *s, long max_steps) {
     return s->method == KC_DOPRI5 ? advance_dopri5(s, max_steps) : advance_rk4(s, max_steps);
+}
+
+/* ---- the Jacobian of the state derivative ------------------------------------ */
+
+/* d([BN] v)/d sigma (transpose = 0) or d([BN]^T v)/d sigma (transpose = 1), column k for sigma_k:
+ * [BN] v = v + P, P = (8 [s~]^2 v - 4 g (1 - s^2) [s~] v) / (1 + s^2)^2, g = +1 ([BN]) or -1 ([NB]) */
+static void dcm_vec_jacobian(const double s[3], const double v[3], int transpose, double J[9]) {
+    const double g = transpose ? -1.0 : 1.0, s2 = dot3(s, s), d = 1.0 + s2, c = 1.0 - s2, sv = dot3(s, v);
+    double Sv[3], SSv[3], P[3];
+    cross3(s, v, Sv);
+    cross3(s, Sv, SSv);
+    for (int i = 0; i < 3; ++i) P[i] = (8.0 * SSv[i] - 4.0 * g * c * Sv[i]) / (d * d);
+    const double vt[9] = {0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0};
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k) {
+            /* d [s~]^2 v = (s.v) I + s v^T - 2 v s^T;  d (1 - s^2) [s~] v = -2 [s~]v s^T - (1 - s^2) [v~] */
+            double dSS = (i == k ? sv : 0.0) + s[i] * v[k] - 2.0 * v[i] * s[k];
+            double dcS = -2.0 * Sv[i] * s[k] - c * vt[3 * i + k];
+            J[3 * i + k] = (8.0 * dSS - 4.0 * g * dcS) / (d * d) - 4.0 * P[i] * s[k] / d;
+        }
+}
+
+/* d sigma_dot / d sigma and d sigma_dot / d omega of mrp_rate */
+static void mrp_rate_jacobian(const double s[3], const double w[3], double Js[9], double Jw[9]) {
+    const double s2 = dot3(s, s), sw = dot3(s, w);
+    const double st[9] = {0.0, -s[2], s[1], s[2], 0.0, -s[0], -s[1], s[0], 0.0};
+    const double wt[9] = {0.0, -w[2], w[1], w[2], 0.0, -w[0], -w[1], w[0], 0.0};
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k) {
+            const double id = i == k ? 1.0 : 0.0;
+            Jw[3 * i + k] = 0.25 * ((1.0 - s2) * id + 2.0 * st[3 * i + k] + 2.0 * s[i] * s[k]);
+            Js[3 * i + k] = 0.25 * (-2.0 * w[i] * s[k] - 2.0 * wt[3 * i + k] + 2.0 * sw * id + 2.0 * s[i] * w[k]);
+        }
+}
+
+/* d(-v / |v|^2)/dv, the shadow set's map */
+static void shadow_jacobian(const double v[3], double J[9]) {
+    const double v2 = dot3(v, v);
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k) J[3 * i + k] = (2.0 * v[i] * v[k] - (i == k ? v2 : 0.0)) / (v2 * v2);
+}
+
+/* d sigma_BR / d sigma_BN of mrp_subtract, on the branch it takes (its shadow-set switches
+ * are not differentiated: they change the MRPs of the same attitude) */
+static void mrp_subtract_jacobian(const double sBN[3], const double sRN[3], double J[9]) {
+    double b[3] = {sBN[0], sBN[1], sBN[2]}, Jb[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}, T[9];
+    const double r2 = dot3(sRN, sRN);
+    double den = 1.0 + r2 * dot3(b, b) + 2.0 * dot3(sRN, b);
+    if (fabs(den) < 0.1) {
+        shadow_jacobian(b, Jb);
+        mrp_shadow(b);
+        den = 1.0 + r2 * dot3(b, b) + 2.0 * dot3(sRN, b);
+    }
+    const double b2 = dot3(b, b);
+    double out[3], bxr[3];
+    cross3(b, sRN, bxr);
+    for (int i = 0; i < 3; ++i) out[i] = ((1.0 - r2) * b[i] - (1.0 - b2) * sRN[i] + 2.0 * bxr[i]) / den;
+    const double rt[9] = {0.0, -sRN[2], sRN[1], sRN[2], 0.0, -sRN[0], -sRN[1], sRN[0], 0.0};
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k) {
+            double dnum = (i == k ? 1.0 - r2 : 0.0) + 2.0 * sRN[i] * b[k] - 2.0 * rt[3 * i + k];
+            double dden = 2.0 * r2 * b[k] + 2.0 * sRN[k];
+            T[3 * i + k] = (dnum - out[i] * dden) / den;
+        }
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            J[3 * i + k] = T[3 * i] * Jb[k] + T[3 * i + 1] * Jb[3 + k] + T[3 * i + 2] * Jb[6 + k];
+    if (dot3(out, out) > 1.0) {
+        double S[9];
+        shadow_jacobian(out, S);
+        memcpy(T, J, sizeof T);
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k)
+                J[3 * i + k] = S[3 * i] * T[k] + S[3 * i + 1] * T[3 + k] + S[3 * i + 2] * T[6 + k];
+    }
+}
+
+/* gravity_part and its tangent along (dR, dI, dg_C): F, tau and dF, dtau (dI may be NULL: zero) */
+static void gravity_part_tangent(double mu, double m, const double I[9], const double dI[9], const double R[3],
+                                 const double dR[3], const double g_C[3], const double dg_C[3], double F[3],
+                                 double tau[3], double dF[3], double dtau[3]) {
+    double IR[3], dIR[3], RxIR[3], t[3];
+    const double r2 = dot3(R, R), r = sqrt(r2), r5 = r2 * r2 * r, dr2 = 2.0 * dot3(R, dR);
+    mat_vec(I, R, IR);
+    mat_vec(I, dR, dIR);
+    if (dI) {
+        mat_vec(dI, R, t);
+        for (int i = 0; i < 3; ++i) dIR[i] += t[i];
+    }
+    const double a = I[0] + I[4] + I[8], da = dI ? dI[0] + dI[4] + dI[8] : 0.0;
+    const double b = dot3(R, IR), db = dot3(dR, IR) + dot3(R, dIR);
+    const double d_inv_r5 = -2.5 * dr2 / (r2 * r5);                  /* d (1 / r^5) */
+    const double k_pm = -mu * m / (r2 * r), dk_pm = 1.5 * mu * m * dr2 / (r2 * r2 * r);
+    const double q = 3.0 * a - 15.0 * b / r2, dq = 3.0 * da - 15.0 * (db / r2 - b * dr2 / (r2 * r2));
+    const double k_r = -0.5 * mu * q / r5, dk_r = -0.5 * mu * (dq / r5 + q * d_inv_r5);
+    const double k_i = -3.0 * mu / r5, dk_i = -3.0 * mu * d_inv_r5;
+    for (int i = 0; i < 3; ++i) {
+        F[i] = (k_pm + k_r) * R[i] + k_i * IR[i] - m * g_C[i];
+        dF[i] = (dk_pm + dk_r) * R[i] + (k_pm + k_r) * dR[i] + dk_i * IR[i] + k_i * dIR[i] - m * dg_C[i];
+    }
+    cross3(R, IR, RxIR);
+    cross3(dR, IR, dtau);
+    cross3(R, dIR, t);
+    for (int i = 0; i < 3; ++i) {
+        tau[i] = 3.0 * mu / r5 * RxIR[i];
+        dtau[i] = 3.0 * mu / r5 * (dtau[i] + t[i]) + 3.0 * mu * d_inv_r5 * RxIR[i];
+    }
+}
+
+/* The tangent of gravity_gradient's F_B, L_B and hinge torques along dr_B, dg_B and, when
+ * jrot >= 0, the rotation of bodies jrot.. of its chain about s_jrot through S_jrot (a change of
+ * theta_jrot); after kinematics. */
+static void gravity_gradient_tangent(const kc_sim *s, const double r_B[3], const double g_B[3],
+                                     const double dr_B[3], const double dg_B[3], int jrot, double dF_B[3],
+                                     double dL_B[3], double *du) {
+    const kc_model *m = s->model;
+    const kc_layout *w = &s->layout;
+    double R[3], F[3], tau[3], dF[3], dtau[3], t[3];
+    for (int i = 0; i < 3; ++i) R[i] = r_B[i] + m->hub_r_BcB_B[i];
+    gravity_part_tangent(s->mu, m->hub_mass, m->hub_I_Bc_B, NULL, R, dr_B, g_B, dg_B, F, tau, dF, dtau);
+    cross3(m->hub_r_BcB_B, dF, t);
+    for (int i = 0; i < 3; ++i) { dF_B[i] = dF[i]; dL_B[i] = dtau[i] + t[i]; }
+    for (int j = 0; j < m->n_total; ++j) du[j] = 0.0;
+    for (int c = 0; c < m->n_chains; ++c) {
+        const int first = m->chain_offset[c], end = m->chain_offset[c + 1];
+        const int rot = jrot >= first && jrot < end;
+        const double *bj = rot ? s->ws + w->hub + (size_t)jrot * w->body : NULL;
+        double Fs[3] = {0.0, 0.0, 0.0}, Ns[3] = {0.0, 0.0, 0.0}, dFs[3] = {0.0, 0.0, 0.0}, dNs[3] = {0.0, 0.0, 0.0};
+        for (int j = end - 1; j >= first; --j) {
+            const double *b = s->ws + w->hub + (size_t)j * w->body;
+            const double *r_Sc = b + w->r_sc, *r_S = b + w->r_s, *s_hat = b + w->s, *I = b + w->i_sc;
+            double d_rSc[3] = {0.0, 0.0, 0.0}, d_rS[3] = {0.0, 0.0, 0.0}, d_s[3] = {0.0, 0.0, 0.0}, dI[9] = {0};
+            double dRj[3], rxF[3], arm[3];
+            if (rot && j >= jrot) {   /* s_j x v for directions, s_j x (p - r_{S_j}) for points */
+                const double *ax = bj + w->s, *piv = bj + w->r_s;
+                double p[3];
+                for (int i = 0; i < 3; ++i) p[i] = r_Sc[i] - piv[i];
+                cross3(ax, p, d_rSc);
+                for (int i = 0; i < 3; ++i) p[i] = r_S[i] - piv[i];
+                cross3(ax, p, d_rS);
+                cross3(ax, s_hat, d_s);
+                for (int col = 0; col < 3; ++col) {    /* [a~] I - I [a~] */
+                    const double Ic[3] = {I[col], I[3 + col], I[6 + col]};
+                    double aI[3];
+                    cross3(ax, Ic, aI);
+                    for (int i = 0; i < 3; ++i) dI[3 * i + col] += aI[i];
+                }
+                for (int row = 0; row < 3; ++row) {
+                    double Ia[3];
+                    cross3(I + 3 * row, ax, Ia);        /* row of I [a~]: I_row x a */
+                    for (int k = 0; k < 3; ++k) dI[3 * row + k] -= Ia[k];
+                }
+            }
+            for (int i = 0; i < 3; ++i) { R[i] = r_B[i] + r_Sc[i]; dRj[i] = dr_B[i] + d_rSc[i]; }
+            gravity_part_tangent(s->mu, m->mass[j], I, dI, R, dRj, g_B, dg_B, F, tau, dF, dtau);
+            cross3(r_Sc, F, rxF);
+            for (int i = 0; i < 3; ++i) { Fs[i] += F[i]; Ns[i] += rxF[i] + tau[i]; dFs[i] += dF[i]; dNs[i] += dtau[i]; }
+            cross3(d_rSc, F, t);
+            for (int i = 0; i < 3; ++i) dNs[i] += t[i];
+            cross3(r_Sc, dF, t);
+            for (int i = 0; i < 3; ++i) dNs[i] += t[i];
+            if (!(m->locked && m->locked[j])) {
+                /* u_j = s_j . (Ns - r_S x Fs) */
+                cross3(r_S, Fs, arm);
+                for (int i = 0; i < 3; ++i) arm[i] = Ns[i] - arm[i];
+                double dv[3], q[3];
+                cross3(d_rS, Fs, q);
+                cross3(r_S, dFs, dv);
+                for (int i = 0; i < 3; ++i) dv[i] = dNs[i] - q[i] - dv[i];
+                du[j] = dot3(d_s, arm) + dot3(s_hat, dv);
+            }
+        }
+        for (int i = 0; i < 3; ++i) { dF_B[i] += dFs[i]; dL_B[i] += dNs[i]; }
+    }
+}
+
+size_t kc_sim_jacobian_doubles(const kc_sim *s) {
+    const size_t n = (size_t)s->model->n_total;
+    return s->api->jacobian_workspace_doubles(s->model) + (6 + n) * (9 + 3 * n) + 3 * (6 + n);
+}
+
+/* the kernel's columns: omega_BN_B, theta, theta_dot, F_B, L_B, u */
+#define JK_W 0
+#define JK_TH 3
+#define JK_THD(n) (3 + (n))
+#define JK_F(n) (3 + 2 * (n))
+#define JK_L(n) (6 + 2 * (n))
+#define JK_U(n) (9 + 2 * (n))
+
+/* column col of M (ld columns) += the state derivative's change for accelerations da (kernel
+ * rows: rddot_BN_B, omegadot_BN_B, theta_ddot; stride apart): v_dot gets [NB] rddot_B */
+static void add_acceleration_column(const double BN[9], int n, const double *da, size_t stride, double *M,
+                                    int ld, int col) {
+    double r[3] = {da[0], da[stride], da[2 * stride]}, rN[3];
+    mat_T_vec(BN, r, rN);
+    for (int i = 0; i < 3; ++i) {
+        M[(size_t)(X_V + i) * ld + col] += rN[i];
+        M[(size_t)(X_OMEGA + i) * ld + col] += da[(3 + i) * stride];
+    }
+    for (int i = 0; i < n; ++i) M[(size_t)(X_THETA + n + i) * ld + col] += da[(6 + i) * stride];
+}
+
+/* da = the kernel's d a / d (F_B, L_B, u) times (dF, dL, du) (du NULL: zero) */
+static void load_column(const double *Jk, int n, const double dF[3], const double dL[3], const double *du, double *da) {
+    const int ncol = 9 + 3 * n;
+    for (int r = 0; r < 6 + n; ++r) {
+        const double *row = Jk + (size_t)r * ncol;
+        double acc = 0.0;
+        for (int k = 0; k < 3; ++k) acc += row[JK_F(n) + k] * dF[k] + row[JK_L(n) + k] * dL[k];
+        if (du)
+            for (int j = 0; j < n; ++j) acc += row[JK_U(n) + j] * du[j];
+        da[r] = acc;
+    }
+}
+
+/* The Jacobian of kc_sim_derivative at (t, x); see integrator.h for what is and is not differentiated. */
+int kc_sim_jacobian(kc_sim *s, double t, const double *x, double *A, double *B) {
+    const kc_model *m = s->model;
+    const int n = m->n_total, nx = kc_sim_nx(s), nu = 6 + n, ncol = 9 + 3 * n;
+    const kc_hinges *h = &s->hinges;
+    const double *sigma = x + X_SIGMA, *omega = x + X_OMEGA, *theta = x + X_THETA, *theta_dot = x + X_THETA + n;
+    double *jws = s->jac_scratch, *Jk = jws + s->api->jacobian_workspace_doubles(m);
+    double *da = Jk + (size_t)(6 + n) * ncol, *du = da + 6 + n, *thdd = du + 6 + n;
+    double L_in[3], F_N[3], BN[9], F_B[3], L_B[3], g_N[3], rddot_B[3], acc[3], Jd[9];
+    const double zero3[3] = {0.0, 0.0, 0.0};
+    if (!jws) return KC_ERR_FACTOR;
+    if (s->in.n_loads) return KC_ERR_JACOBIAN;   /* loads on bodies: not differentiated yet */
+
+    /* the stage's inputs as derivative() takes them, the Stribeck flags read, not changed */
+    stage_motor_torques(s, t, s->u_stage);
+    hinge_torques(s, t, s->u_stage, theta, theta_dot, s->rate_before, 0, s->u);
+    hub_loads(s, t, x, L_in, F_N);
+    stage_loads(s, t, x, L_in, F_N, NULL, BN, F_B, L_B, g_N);
+    if (s->api->jacobian(m, s->ws, jws, omega, theta, theta_dot, F_B, L_B, s->u, rddot_B, acc, thdd, Jk) != 0)
+        return KC_ERR_FACTOR;
+    memset(A, 0, sizeof(double) * (size_t)nx * nx);
+    if (B) memset(B, 0, sizeof(double) * (size_t)nx * nu);
+
+    /* r_dot = v, theta_dot rows, sigma_dot = 1/4 [B(sigma)] omega */
+    for (int i = 0; i < 3; ++i) A[(size_t)(X_R + i) * nx + X_V + i] = 1.0;
+    for (int i = 0; i < n; ++i) A[(size_t)(X_THETA + i) * nx + X_THETA + n + i] = 1.0;
+    {
+        double Js[9], Jw[9];
+        mrp_rate_jacobian(sigma, omega, Js, Jw);
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k) {
+                A[(size_t)(X_SIGMA + i) * nx + X_SIGMA + k] = Js[3 * i + k];
+                A[(size_t)(X_SIGMA + i) * nx + X_OMEGA + k] = Jw[3 * i + k];
+            }
+    }
+    /* the controller's torque (sampled at every stage; a held one is constant over the step) */
+    double dLc_dsigma[9] = {0}, P_gain = 0.0;
+    if (s->controller && !(s->ctrl_period > 0.0)) {
+        mrp_subtract_jacobian(sigma, s->sigma_RN, dLc_dsigma);
+        for (int k = 0; k < 9; ++k) dLc_dsigma[k] *= -s->K;
+        P_gain = s->P;
+    }
+    /* omega: the kernel's columns, the controller's -P omega */
+    for (int k = 0; k < 3; ++k) {
+        double dL[3] = {0.0, 0.0, 0.0};
+        dL[k] = -P_gain;
+        load_column(Jk, n, zero3, dL, NULL, da);
+        for (int r = 0; r < 6 + n; ++r) da[r] += Jk[(size_t)r * ncol + JK_W + k];
+        add_acceleration_column(BN, n, da, 1, A, nx, X_OMEGA + k);
+    }
+    /* theta, theta_dot: the kernel's columns, the spring -k, the damper -c and the friction slope */
+    for (int j = 0; j < n; ++j) {
+        double slope = -h->c[j];
+        if (h->act && kc_has_friction(&h->act[j]))
+            slope += kc_friction_slope(&h->act[j], theta_dot[j], s->rate_before[j], s->stribeck[j]);
+        for (int r = 0; r < 6 + n; ++r) {
+            const double *row = Jk + (size_t)r * ncol;
+            da[r] = row[JK_TH + j] - h->k[j] * row[JK_U(n) + j];
+            du[r] = row[JK_THD(n) + j] + slope * row[JK_U(n) + j];
+        }
+        add_acceleration_column(BN, n, da, 1, A, nx, X_THETA + j);
+        add_acceleration_column(BN, n, du, 1, A, nx, X_THETA + n + j);
+    }
+    /* sigma: F_B = [BN] F_N, the controller's -K sigma_BR, and v_dot = [NB] rddot_B */
+    {
+        double dF[9];
+        dcm_vec_jacobian(sigma, F_N, 0, dF);
+        dcm_vec_jacobian(sigma, rddot_B, 1, Jd);
+        for (int k = 0; k < 3; ++k) {
+            const double dFk[3] = {dF[k], dF[3 + k], dF[6 + k]}, dLk[3] = {dLc_dsigma[k], dLc_dsigma[3 + k], dLc_dsigma[6 + k]};
+            load_column(Jk, n, dFk, dLk, NULL, da);
+            add_acceleration_column(BN, n, da, 1, A, nx, X_SIGMA + k);
+            for (int i = 0; i < 3; ++i) A[(size_t)(X_V + i) * nx + X_SIGMA + k] += Jd[3 * i + k];
+        }
+    }
+    /* gravity: g_N = -mu r_CN / |r_CN|^3 at r_CN = r_BN + [NB] c_B(theta); with the gradient, each
+     * body's share of F_B, L_B, u through r_B = [BN] r_BN, g_B = [BN] g_N and the bodies' frames */
+    if (s->mu > 0.0) {
+        const kc_layout *w = &s->layout;
+        double m_sc, c_B[3], cdot_B[3], c_N[3], r_CN[3], G[9], dc_N[9], dcdth[3], r_B[3], g_B[3];
+        s->api->mass_props(m, s->ws, &m_sc, c_B, cdot_B);
+        mat_T_vec(BN, c_B, c_N);
+        for (int i = 0; i < 3; ++i) r_CN[i] = x[X_R + i] + c_N[i];
+        const double r2 = dot3(r_CN, r_CN), r = sqrt(r2), r3 = r2 * r;
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k)
+                G[3 * i + k] = -s->mu * ((i == k ? 1.0 : 0.0) / r3 - 3.0 * r_CN[i] * r_CN[k] / (r3 * r2));
+        dcm_vec_jacobian(sigma, c_B, 1, dc_N);
+        mat_vec(BN, x + X_R, r_B);
+        mat_vec(BN, g_N, g_B);
+        double dBr[9], dBg[9];
+        dcm_vec_jacobian(sigma, x + X_R, 0, dBr);
+        dcm_vec_jacobian(sigma, g_N, 0, dBg);
+        /* directions: r_BN (3), sigma (3), theta (n): d r_CN, then d g_N = G d r_CN */
+        for (int dir = 0; dir < 6 + n; ++dir) {
+            double drCN[3] = {0.0, 0.0, 0.0}, dg[3], dgB[3], drB[3] = {0.0, 0.0, 0.0};
+            int col, jrot = -1;
+            if (dir < 3) {
+                drCN[dir] = 1.0;
+                for (int i = 0; i < 3; ++i) drB[i] = BN[3 * i + dir];
+                col = X_R + dir;
+            } else if (dir < 6) {
+                for (int i = 0; i < 3; ++i) { drCN[i] = dc_N[3 * i + dir - 3]; drB[i] = dBr[3 * i + dir - 3]; }
+                col = X_SIGMA + dir - 3;
+            } else {
+                /* d c_B / d theta_j = s_j x sum_{i >= j} m_i (r_Sc_i - r_S_j) / m_sc */
+                const int j = dir - 6;
+                int c = 0;
+                while (m->chain_offset[c + 1] <= j) ++c;
+                const double *bj = s->ws + w->hub + (size_t)j * w->body;
+                double mom[3] = {0.0, 0.0, 0.0};
+                for (int i = j; i < m->chain_offset[c + 1]; ++i) {
+                    const double *bi = s->ws + w->hub + (size_t)i * w->body;
+                    for (int k = 0; k < 3; ++k) mom[k] += m->mass[i] * (bi[w->r_sc + k] - bj[w->r_s + k]);
+                }
+                cross3(bj + w->s, mom, dcdth);
+                for (int k = 0; k < 3; ++k) dcdth[k] /= m_sc;
+                mat_T_vec(BN, dcdth, drCN);
+                jrot = j;
+                col = X_THETA + j;
+            }
+            mat_vec(G, drCN, dg);
+            for (int i = 0; i < 3; ++i) A[(size_t)(X_V + i) * nx + col] += dg[i];
+            if (s->gradient) {
+                double dFg[3], dLg[3];
+                mat_vec(BN, dg, dgB);
+                if (dir >= 3 && dir < 6)
+                    for (int i = 0; i < 3; ++i) dgB[i] += dBg[3 * i + dir - 3];
+                gravity_gradient_tangent(s, r_B, g_B, drB, dgB, jrot, dFg, dLg, du);
+                load_column(Jk, n, dFg, dLg, du, da);
+                add_acceleration_column(BN, n, da, 1, A, nx, col);
+            }
+        }
+    }
+    if (B) {
+        /* inputs: L_B (B components), F_N (N components, F_B = [BN] F_N), each hinge's applied motor torque */
+        for (int k = 0; k < 3; ++k) {
+            const double eF[3] = {BN[k], BN[3 + k], BN[6 + k]};
+            add_acceleration_column(BN, n, Jk + JK_L(n) + k, (size_t)ncol, B, nu, k);
+            load_column(Jk, n, eF, zero3, NULL, da);
+            add_acceleration_column(BN, n, da, 1, B, nu, 3 + k);
+        }
+        for (int j = 0; j < n; ++j) add_acceleration_column(BN, n, Jk + JK_U(n) + j, (size_t)ncol, B, nu, 6 + j);
+    }
+    return 0;
 }

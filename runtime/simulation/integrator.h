@@ -30,6 +30,7 @@
 #define KC_ERR_STEP (-3)      /* dopri5: the step size fell below round-off */
 #define KC_PAUSED 2           /* reached the pause (flight software, events) */
 #define KC_ERR_DRIFT (-4)     /* a watched conserved quantity moved more than drift_bound per step */
+#define KC_ERR_JACOBIAN (-5)  /* kc_sim_jacobian: loads on bodies are not differentiated */
 
 /* bits of kc_sim.watch: the conserved quantities of this motion */
 #define KC_WATCH_E_ORB 1
@@ -155,6 +156,8 @@ typedef struct kc_sim {
 
     /* scratch (owned by the caller, kc_sim_scratch_doubles long) */
     double *scratch;
+    /* scratch of kc_sim_jacobian (owned by the caller, kc_sim_jacobian_doubles long) */
+    double *jac_scratch;
 
     /* pieces of scratch, set by kc_sim_init */
     double *ws, *u, *x, *xtmp, *k[7], *xnew;
@@ -192,6 +195,25 @@ int kc_sim_advance(kc_sim *s, long max_steps);
 /* state derivative at (t, x) with the controller as the loop would apply it;
  * for tests of the stage computation */
 int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot);
+/* The exact Jacobian of kc_sim_derivative at (t, x): A = d xdot / d x (nx x nx, row-major) and,
+ * unless B is NULL, B = d xdot / d p (nx x (6 + n_total), row-major) for the inputs
+ * p = (L_B: torque about B, B components; F_N: force at B, N components; the applied motor torque
+ * of every hinge), each added to what the stage already applies.  Differentiated: the kernel's
+ * accelerations (the generated kc_jacobian), the MRP kinematics, F_N's rotation into B and the
+ * output's into N, point-mass gravity at C (through r_BN, sigma and c(theta)) and, when on, the
+ * gravity gradient on every body, the hinge springs and dampers about the references at t, the
+ * attitude controller sampled at every stage (-K sigma_BR - P omega).  Not state-dependent within
+ * a stage, so contributing nothing to A: the profiles and held commands (functions of t), a held
+ * controller torque (ctrl_period > 0), motor limits (the applied torque is held over the step
+ * from its start).  Non-smooth terms, on the branch they are on: Coulomb friction beyond its ramp
+ * is a constant (slope 0), in the ramp and on the Stribeck branch its slope at this stage's flag
+ * (kc_friction_slope; the flags are read, not changed); the shadow-set switches of sigma_BR;
+ * locked hinges as they are locked now (their theta_ddot rows zero; a lock event is not
+ * differentiated).  Loads on bodies (kc_inputs.loads) are not differentiated yet: with any, it
+ * returns KC_ERR_JACOBIAN and writes nothing.  Needs jac_scratch.  Returns 0, KC_ERR_FACTOR or
+ * KC_ERR_JACOBIAN. */
+int kc_sim_jacobian(kc_sim *s, double t, const double *x, double *A, double *B);
+size_t kc_sim_jacobian_doubles(const kc_sim *s);
 /* the recorded quantities at (t, x) */
 void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *aux, double *ref,
                    double *motor);
