@@ -67,6 +67,7 @@ $(VENV)/.bench-installed: $(VENV)/.installed
 
 bench: $(VENV)/.bench-installed
 	$(VPY) -m benchmarks.bench_kernels
+	$(VPY) -m benchmarks.bench_jacobian
 	$(VPY) -m benchmarks.basilisk_step
 	$(VPY) -m benchmarks.actuator_step
 	$(VPY) -m benchmarks.interface_cost

@@ -139,7 +139,7 @@ def build_pinocchio(wheel_lib: bool) -> Path:
         out = BUILD / "pinocchio_aba_bench"
         cmd = [cxx, "-std=c++17", *C_FLAGS, *QUIET, *PIN_DEFINES, f"-I{inc}", f"-I{eigen}", str(src),
                "-o", str(out)]
-    return _build(out, cmd, [src, CPP / "timing.h"])
+    return _build(out, cmd, [src, CPP / "pinocchio_problem.h", CPP / "timing.h"])
 
 
 SPECIAL_RE = re.compile(r"^int kc_(\w+)_accelerations\(", re.M)
@@ -196,7 +196,8 @@ def build_kernel(specials, extra_flags=(), name="kc_kernel_bench") -> Path:
     out = BUILD / name
     cmd = [*compiler(), *C_FLAGS, *extra_flags, *defines, f"-I{gen}", f"-I{CPP}", *map(str, srcs), "-o",
            str(out), "-lm"]
-    headers = [gen / "kanechain_kernel.h", gen / "kanechain_kernel_body.h", CPP / "timing.h"]
+    headers = [gen / "kanechain_kernel.h", gen / "kanechain_kernel_body.h", gen / "kanechain_jacobian_body.h",
+               CPP / "timing.h"]
     headers += sorted({gen / h for _, _, h in specials.values()})
     return _build(out, cmd, [*srcs, *headers])
 

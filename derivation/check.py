@@ -19,6 +19,12 @@ numeric   random general models and states (derivation/samples.py, seeded),
           kinematics lambdified, Eq. 4 summed numerically).
 refute    numeric, the text *as printed* where ERRATA.md corrects it: must
           disagree with Kane (relative residual > 1e-3) or the erratum is void.
+linearize the generated kernel's exact Jacobian (kc_jacobian: the accelerations
+          with respect to omega_BN_B, theta, theta_dot, F_B, L_B, u) against
+          sympy.physics.mechanics' own linearization of the Kane model
+          (KanesMethod.to_linearizer, linearization.py) at a random general
+          model and state; residual max|kernel - SymPy| / max|SymPy|, passes
+          at <= 1e-12.  One point per N: SymPy's linearization takes minutes.
 
 Exit status is nonzero if any row fails.  `--quick` stops the numeric rows
 at N = 3.
@@ -35,8 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from ..generated._kernels import Kernel
 from . import kane
 from . import paper_forms as pf
+from .linearization import kanes_jacobian
 from .polys import PolyContext, nonzero_terms
 from .samples import random_model, random_state
 
@@ -436,6 +444,19 @@ def refute_rows(n: int = 3, points: int = 5, seed: int = 777) -> list[Row]:
 EQ_W, METHOD_W = 46, 26
 
 
+def linearize_row(lengths: tuple[int, ...], seed: int = 1313) -> Row:
+    """kc_jacobian = KanesMethod's linearization at one random general model and state."""
+    rng = np.random.default_rng(seed + sum(lengths))
+    model = random_model(rng, lengths)
+    st = random_state(rng, model)
+    t0 = time.perf_counter()
+    J_sympy = kanes_jacobian(model, st.omega_BN_B, st.theta, st.theta_dot, st.u, st.F_B, st.L_B)
+    _, J = Kernel(model).jacobian(st.omega_BN_B, st.theta, st.theta_dot, st.u, st.F_B, st.L_B)
+    res = _rel([J_sympy], [J])
+    name = "Jacobian = KanesMethod.linearize" + (f" {lengths}" if len(lengths) > 1 else "")
+    return Row(name, sum(lengths), "linearize", res, time.perf_counter() - t0, res <= NUMERIC_TOL)
+
+
 def _header(out=sys.stdout) -> None:
     print(f"{'equation':<{EQ_W}}  N  {'method':<{METHOD_W}}  {'max residual':>12}  {'time s':>7}  result",
           file=out)
@@ -448,7 +469,7 @@ def _print_row(r: Row, out=sys.stdout) -> None:
 
 
 def run(symbolic_n=(1, 2, 3), general_n=(1,), kanes_n=(1,), numeric_n=(1, 2, 3, 4, 6),
-        numeric_general_n=(1, 2), points=POINTS, refute=True, echo=True) -> list[Row]:
+        numeric_general_n=(1, 2), points=POINTS, refute=True, linearize=((1,),), echo=True) -> list[Row]:
     """All rows; printed as they complete when `echo`."""
     rows: list[Row] = []
     if echo:
@@ -472,6 +493,8 @@ def run(symbolic_n=(1, 2, 3), general_n=(1,), kanes_n=(1,), numeric_n=(1, 2, 3, 
         add(numeric_rows(n, points))
     if refute:
         add(refute_rows())
+    for lengths in linearize:
+        add([linearize_row(lengths)])
     return rows
 
 

@@ -136,6 +136,7 @@ class KaneModel:
     fr: sp.Matrix               # generalized active forces F_r
     derived_omega: tuple        # general: omega_{S_i/S_i0} from the DCM, S_i0 comps
     kanes_method: tuple | None  # (mass_matrix, forcing) from sympy's KanesMethod, if asked
+    kanes_object: object = None  # that KanesMethod itself (its equations before the instant is taken), if asked
 
     @property
     def n(self) -> int:
@@ -303,14 +304,14 @@ def build(chain_lengths: tuple[int, ...], angles: str = "instant", dcm=None,
     hub_kin = _apply(hub_kin, resolve)
     masses = [hub_mass] + [b.mass for b in bodies]
     MM, nonMM = _inertia_forces([hub_kin, *kins], masses, udots) if forces else (None, None)
-    kanes = None
+    kanes = K = None
     if with_kanes_method:
         km = KanesMethod(N, q_ind=[b.theta for b in bodies], u_ind=list(speeds),
                          kd_eqs=[b.theta.diff(T) - b.speed for b in bodies])
         km.kanes_equations(rigid, loads)
-        kanes = (resolve(km.mass_matrix), resolve(km.forcing))
+        kanes, K = (resolve(km.mass_matrix), resolve(km.forcing)), km
     return KaneModel(chain_lengths, angles, hub_mass, hub_I, hub_r, bodies, v, w, speeds,
-                     udots, F_B, L_B, hub_kin, tuple(kins), MM, nonMM, fr, tuple(derived), kanes)
+                     udots, F_B, L_B, hub_kin, tuple(kins), MM, nonMM, fr, tuple(derived), kanes, K)
 
 
 def _apply(kin: BodyKinematics, fn) -> BodyKinematics:

@@ -13,7 +13,9 @@
  * the inward sums, vectorized over KC_JL directions at once (the loops over lanes are what the
  * compiler turns into vector instructions).  A direction touches only part of the recursion:
  * omega_BN_B every body but no frame; theta_dot_j and theta_j the bodies from j on of j's chain,
- * theta_j by rotating them about s_j through S_j; the inputs no kinematics at all.  M^-1 is
+ * theta_j by rotating them about s_j through S_j; the inputs no kinematics at all.  A block of
+ * directions starts at the first body it touches and goes through the terms of the kinds it holds
+ * only (the tangent pass is compiled once per combination of kinds).  M^-1 is
  * applied with the articulated-body factors the kernel's recursive solve leaves in the
  * workspace (U_i, 1/D_i, the hub's 6x6): one inward and one outward sweep per KC_JL columns.
  * Locked hinges: theta_ddot_i = 0 is fixed, their rows of ID are not equations (the reduced
@@ -236,9 +238,10 @@ typedef struct kc_seeds {
  * the recursion of inverse_dynamics_chain: a direction theta_j rotates bodies j.. about s_j through
  * S_j, so each of their vectors v gets s_j x v and each point p gets s_j x (p - r_{S_j}); [I_i]
  * gets [s_j~][I_i] - [I_i][s_j~]. */
-static void inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws, int c, int j0,
-                                           const kc_seeds *sd, const double *theta_dot,
-                                           const double *theta_ddot, double *X)
+static inline __attribute__((always_inline)) void
+inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws, int c, int j0, const kc_seeds *sd,
+                               const double *theta_dot, const double *theta_ddot, double *X, const int rot,
+                               const int rate, const int omg)
 {
     const double *w = ws + KC_HUB_OMEGA, *wdot = ws + KC_HUB_OMEGADOT;
     const double zero3[3] = {0.0, 0.0, 0.0};
@@ -262,9 +265,9 @@ static void inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, 
         lane3 d_s, d_r_S, d_r_Sc, d_d, d_rho, d_omega_SB, d_alpha_SB, d_rp_S, d_rpp_S, d_rp_Sc, d_rpp_Sc;
         lane3 d_acc, d_alpha_SN, d_omega_SN, d_Iw, d_n, t1, t2;
         for (int l = 0; l < KC_JL; ++l) {
-            if (sd->rot[l] == i)
+            if (rot && sd->rot[l] == i)
                 for (int k = 0; k < 3; ++k) { axis[k][l] = s[k]; pivot[k][l] = r_S[k]; }
-            d_thd[l] = sd->rate[l] == i ? 1.0 : 0.0;
+            d_thd[l] = rate && sd->rate[l] == i ? 1.0 : 0.0;
         }
         for (int k = 0; k < 3; ++k) {
             d[k] = r_S[k] - r_P[k];
@@ -272,101 +275,111 @@ static void inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, 
             s_thd[k] = s[k] * thd;
         }
         /* the geometry: d s_i = s_j x s_i, d r = s_j x (r - r_{S_j}) (zero at i = j for s_i, r_{S_i}) */
-        for (int k = 0; k < 3; ++k)
-            for (int l = 0; l < KC_JL; ++l) { t1[k][l] = r_S[k] - pivot[k][l]; t2[k][l] = r_Sc[k] - pivot[k][l]; }
-        memset(d_s, 0, sizeof d_s); memset(d_r_S, 0, sizeof d_r_S); memset(d_r_Sc, 0, sizeof d_r_Sc);
-        ladd_cross_lp(1.0, axis, s, d_s);
-        ladd_cross_ll(axis, t1, d_r_S);
-        ladd_cross_ll(axis, t2, d_r_Sc);
-        for (int k = 0; k < 3; ++k)
-            for (int l = 0; l < KC_JL; ++l) {
-                d_d[k][l] = d_r_S[k][l] - d_r_P[k][l];
-                d_rho[k][l] = d_r_Sc[k][l] - d_r_S[k][l];
-            }
+        if (rot) {
+            for (int k = 0; k < 3; ++k)
+                for (int l = 0; l < KC_JL; ++l) { t1[k][l] = r_S[k] - pivot[k][l]; t2[k][l] = r_Sc[k] - pivot[k][l]; }
+            memset(d_s, 0, sizeof d_s); memset(d_r_S, 0, sizeof d_r_S); memset(d_r_Sc, 0, sizeof d_r_Sc);
+            ladd_cross_lp(1.0, axis, s, d_s);
+            ladd_cross_ll(axis, t1, d_r_S);
+            ladd_cross_ll(axis, t2, d_r_Sc);
+            for (int k = 0; k < 3; ++k)
+                for (int l = 0; l < KC_JL; ++l) {
+                    d_d[k][l] = d_r_S[k][l] - d_r_P[k][l];
+                    d_rho[k][l] = d_r_Sc[k][l] - d_r_S[k][l];
+                }
+        }
         /* Eq. 27: d omega_{S_i/B} = d omega_{P/B} + d s_i theta_dot_i + s_i d theta_dot_i */
         memcpy(d_omega_SB, d_omega_PB, sizeof d_omega_SB);
-        ladd(thd, d_s, d_omega_SB);
-        ladd_scaled(s, d_thd, d_omega_SB);
+        if (rot) ladd(thd, d_s, d_omega_SB);
+        if (rate) ladd_scaled(s, d_thd, d_omega_SB);
         /* alpha_{S_i/B} = alpha_{P/B} + s_i theta_ddot_i + omega_{P/B} x s_i theta_dot_i */
         memcpy(d_alpha_SB, d_alpha_PB, sizeof d_alpha_SB);
-        ladd(thdd, d_s, d_alpha_SB);
+        if (rot) ladd(thdd, d_s, d_alpha_SB);
         ladd_cross_lp(1.0, d_omega_PB, s_thd, d_alpha_SB);
         memset(t1, 0, sizeof t1);
-        ladd(thd, d_s, t1);
-        ladd_scaled(s, d_thd, t1);                  /* d (s_i theta_dot_i) */
-        ladd_cross_pl(1.0, omega_PB, t1, d_alpha_SB);
+        if (rot) ladd(thd, d_s, t1);
+        if (rate) ladd_scaled(s, d_thd, t1);        /* d (s_i theta_dot_i) */
+        if (rot || rate) ladd_cross_pl(1.0, omega_PB, t1, d_alpha_SB);
         /* Eq. 22: r'_{S_i} = r'_P + omega_{P/B} x d */
         memcpy(d_rp_S, d_rp_P, sizeof d_rp_S);
         ladd_cross_lp(1.0, d_omega_PB, d, d_rp_S);
-        ladd_cross_pl(1.0, omega_PB, d_d, d_rp_S);
+        if (rot) ladd_cross_pl(1.0, omega_PB, d_d, d_rp_S);
         /* r''_{S_i} = r''_P + alpha_{P/B} x d + omega_{P/B} x (omega_{P/B} x d) */
         cross3(omega_PB, d, wxd);
         memcpy(d_rpp_S, d_rpp_P, sizeof d_rpp_S);
         ladd_cross_lp(1.0, d_alpha_PB, d, d_rpp_S);
-        ladd_cross_pl(1.0, alpha_PB, d_d, d_rpp_S);
+        if (rot) ladd_cross_pl(1.0, alpha_PB, d_d, d_rpp_S);
         ladd_cross_lp(1.0, d_omega_PB, wxd, d_rpp_S);
         memset(t1, 0, sizeof t1);
         ladd_cross_lp(1.0, d_omega_PB, d, t1);
-        ladd_cross_pl(1.0, omega_PB, d_d, t1);      /* d (omega_{P/B} x d) */
+        if (rot) ladd_cross_pl(1.0, omega_PB, d_d, t1);      /* d (omega_{P/B} x d) */
         ladd_cross_pl(1.0, omega_PB, t1, d_rpp_S);
         /* r'_{Sc_i} = r'_{S_i} + omega_{S_i/B} x rho, r''_{Sc_i} = r''_{S_i} + alpha x rho + omega x (omega x rho) */
         cross3(omega_SB, rho, wxrho);
         memcpy(d_rp_Sc, d_rp_S, sizeof d_rp_Sc);
         memset(t1, 0, sizeof t1);
         ladd_cross_lp(1.0, d_omega_SB, rho, t1);
-        ladd_cross_pl(1.0, omega_SB, d_rho, t1);    /* d (omega_{S_i/B} x rho) */
+        if (rot) ladd_cross_pl(1.0, omega_SB, d_rho, t1);    /* d (omega_{S_i/B} x rho) */
         ladd(1.0, t1, d_rp_Sc);
         memcpy(d_rpp_Sc, d_rpp_S, sizeof d_rpp_Sc);
         ladd_cross_lp(1.0, d_alpha_SB, rho, d_rpp_Sc);
-        ladd_cross_pl(1.0, alpha_SB, d_rho, d_rpp_Sc);
+        if (rot) ladd_cross_pl(1.0, alpha_SB, d_rho, d_rpp_Sc);
         ladd_cross_lp(1.0, d_omega_SB, wxrho, d_rpp_Sc);
         ladd_cross_pl(1.0, omega_SB, t1, d_rpp_Sc);
         /* Eq. 26: d rddot_{Sc_i/N} */
         cross3(w, r_Sc, wr);
         memcpy(d_acc, d_rpp_Sc, sizeof d_acc);
-        ladd_cross_pl(1.0, wdot, d_r_Sc, d_acc);
-        ladd_cross_lp(1.0, sd->domega, wr, d_acc);
-        memset(t1, 0, sizeof t1);
-        ladd_cross_lp(1.0, sd->domega, r_Sc, t1);
-        ladd_cross_pl(1.0, w, d_r_Sc, t1);          /* d (omega_B x r_{Sc_i}) */
-        ladd_cross_pl(1.0, w, t1, d_acc);
-        ladd_cross_lp(2.0, sd->domega, rp_Sc, d_acc);
+        if (rot) ladd_cross_pl(1.0, wdot, d_r_Sc, d_acc);
+        if (omg) ladd_cross_lp(1.0, sd->domega, wr, d_acc);
+        if (rot || omg) {
+            memset(t1, 0, sizeof t1);
+            if (omg) ladd_cross_lp(1.0, sd->domega, r_Sc, t1);
+            if (rot) ladd_cross_pl(1.0, w, d_r_Sc, t1);          /* d (omega_B x r_{Sc_i}) */
+            ladd_cross_pl(1.0, w, t1, d_acc);
+        }
+        if (omg) ladd_cross_lp(2.0, sd->domega, rp_Sc, d_acc);
         ladd_cross_pl(2.0, w, d_rp_Sc, d_acc);
         /* Eq. 30: d omegadot_{S_i/N} = d alpha_{S_i/B} + d omega_B x omega_{S_i/B} + omega_B x d omega_{S_i/B} */
         memcpy(d_alpha_SN, d_alpha_SB, sizeof d_alpha_SN);
-        ladd_cross_lp(1.0, sd->domega, omega_SB, d_alpha_SN);
+        if (omg) ladd_cross_lp(1.0, sd->domega, omega_SB, d_alpha_SN);
         ladd_cross_pl(1.0, w, d_omega_SB, d_alpha_SN);
         memcpy(d_omega_SN, d_omega_SB, sizeof d_omega_SN);
-        ladd(1.0, sd->domega, d_omega_SN);
+        if (omg) ladd(1.0, sd->domega, d_omega_SN);
         /* the moment about Sc_i, [I] alpha + omega x [I] omega, with d[I] v = s_j x ([I] v) - [I] (s_j x v) */
         mv3(I, omega_SN, Iw);
         mv3(I, alpha_SN, Ia);
         lmv(I, d_omega_SN, d_Iw, 0);
-        memset(t1, 0, sizeof t1);
-        ladd_cross_lp(1.0, axis, omega_SN, t1);
-        lmv(I, t1, t2, 0);
-        ladd(-1.0, t2, d_Iw);
-        ladd_cross_lp(1.0, axis, Iw, d_Iw);         /* d ([I] omega_{S_i/N}) */
+        if (rot) {
+            memset(t1, 0, sizeof t1);
+            ladd_cross_lp(1.0, axis, omega_SN, t1);
+            lmv(I, t1, t2, 0);
+            ladd(-1.0, t2, d_Iw);
+            ladd_cross_lp(1.0, axis, Iw, d_Iw);         /* d ([I] omega_{S_i/N}) */
+        }
         lmv(I, d_alpha_SN, d_n, 0);
-        memset(t1, 0, sizeof t1);
-        ladd_cross_lp(1.0, axis, alpha_SN, t1);
-        lmv(I, t1, t2, 0);
-        ladd(-1.0, t2, d_n);
-        ladd_cross_lp(1.0, axis, Ia, d_n);
+        if (rot) {
+            memset(t1, 0, sizeof t1);
+            ladd_cross_lp(1.0, axis, alpha_SN, t1);
+            lmv(I, t1, t2, 0);
+            ladd(-1.0, t2, d_n);
+            ladd_cross_lp(1.0, axis, Ia, d_n);
+        }
         ladd_cross_lp(1.0, d_omega_SN, Iw, d_n);
         ladd_cross_pl(1.0, omega_SN, d_Iw, d_n);
         /* about B: d n_B = d n + d r_{Sc_i} x f + r_{Sc_i} x m d acc; d f = m d acc */
-        ladd_cross_lp(1.0, d_r_Sc, f, d_n);
+        if (rot) ladd_cross_lp(1.0, d_r_Sc, f, d_n);
         ladd_cross_pl(mi, r_Sc, d_acc, d_n);
         for (int k = 0; k < 3; ++k)
             for (int l = 0; l < KC_JL; ++l) d_acc[k][l] *= mi;
-        lstore(d_s, jt + KC_JBODY_D_S);
-        lstore(d_r_S, jt + KC_JBODY_D_R_S);
+        if (rot) {
+            lstore(d_s, jt + KC_JBODY_D_S);
+            lstore(d_r_S, jt + KC_JBODY_D_R_S);
+        }
         lstore(d_n, jt + KC_JBODY_D_N_B);
         lstore(d_acc, jt + KC_JBODY_D_F);
         memcpy(d_omega_PB, d_omega_SB, sizeof d_omega_PB);
         memcpy(d_alpha_PB, d_alpha_SB, sizeof d_alpha_PB);
-        memcpy(d_r_P, d_r_S, sizeof d_r_P);
+        if (rot) memcpy(d_r_P, d_r_S, sizeof d_r_P);
         memcpy(d_rp_P, d_rp_S, sizeof d_rp_P);
         memcpy(d_rpp_P, d_rpp_S, sizeof d_rpp_P);
     }
@@ -383,14 +396,16 @@ static void inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, 
             lload(jb + KC_JBODY_D_F, df);
             ladd(1.0, dn, d_N);
             ladd(1.0, df, d_F);
-            lload(jb + KC_JBODY_D_S, d_s);
-            lload(jb + KC_JBODY_D_R_S, d_r_S);
-            cross3(r_S, jb + KC_JBODY_F_SUM, arm);
-            for (int q = 0; q < 3; ++q) arm[q] = jb[KC_JBODY_N_SUM + q] - arm[q];
             memset(dtau, 0, sizeof dtau);
-            ladd_dot_lp(d_s, arm, dtau);
             memcpy(t, d_N, sizeof t);
-            ladd_cross_lp(-1.0, d_r_S, jb + KC_JBODY_F_SUM, t);
+            if (rot) {
+                lload(jb + KC_JBODY_D_S, d_s);
+                lload(jb + KC_JBODY_D_R_S, d_r_S);
+                cross3(r_S, jb + KC_JBODY_F_SUM, arm);
+                for (int q = 0; q < 3; ++q) arm[q] = jb[KC_JBODY_N_SUM + q] - arm[q];
+                ladd_dot_lp(d_s, arm, dtau);
+                ladd_cross_lp(-1.0, d_r_S, jb + KC_JBODY_F_SUM, t);
+            }
         } else {
             memset(dtau, 0, sizeof dtau);
             memcpy(t, d_N, sizeof t);
@@ -408,6 +423,29 @@ static void inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, 
             X[(3 + k) * KC_JL + l] -= d_N[k][l];
         }
 }
+
+/* The tangent pass specialized for the kinds of direction a block holds (angles: the bodies
+ * rotate; rates; omega_BN_B): the terms of the kinds it does not hold vanish and are not computed */
+#define KC_TANGENT_VARIANT(rot, rate, omg)                                                                        \
+    static void tangent_##rot##rate##omg(const kc_model *m, const double *ws, double *jws, int c, int j0,       \
+                                         const kc_seeds *sd, const double *theta_dot, const double *theta_ddot, \
+                                         double *X)                                                             \
+    {                                                                                                           \
+        inverse_dynamics_tangent_chain(m, ws, jws, c, j0, sd, theta_dot, theta_ddot, X, rot, rate, omg);        \
+    }
+KC_TANGENT_VARIANT(0, 0, 1)
+KC_TANGENT_VARIANT(0, 1, 0)
+KC_TANGENT_VARIANT(0, 1, 1)
+KC_TANGENT_VARIANT(1, 0, 0)
+KC_TANGENT_VARIANT(1, 0, 1)
+KC_TANGENT_VARIANT(1, 1, 0)
+KC_TANGENT_VARIANT(1, 1, 1)
+
+typedef void (*kc_tangent_fn)(const kc_model *, const double *, double *, int, int, const kc_seeds *,
+                              const double *, const double *, double *);
+/* by (any angle) << 2 | (any rate) << 1 | (any omega) */
+static const kc_tangent_fn tangent_variants[8] = {NULL, tangent_001, tangent_010, tangent_011,
+                                                  tangent_100, tangent_101, tangent_110, tangent_111};
 
 /* The hub's own share: f_h = m_h rddot_{Bc/N}, n_h = [I_Bc] omegadot_B + omega_B x [I_Bc] omega_B
  * + r_{Bc} x f_h (Eqs. 7, 8); its tangent along delta omega_BN_B, subtracted from X. */
@@ -569,21 +607,21 @@ static int jacobian(const kc_model *m, double *ws, double *jws, const double ome
     double *X = KC_JCOLS(jws);
     for (int col0 = 0; col0 < ncol; col0 += KC_JL) {
         kc_seeds sd;
-        int any_state = 0;
+        int kinds = 0;
         memset(&sd, 0, sizeof sd);
         memset(X, 0, (size_t)(6 + n) * KC_JL * sizeof(double));
         for (int l = 0; l < KC_JL; ++l) {
             sd.rot[l] = sd.rate[l] = -1;
             if (col0 + l < ncol) seed_lane(m, &sd, X, l, col0 + l);
-            any_state |= col0 + l < 3 + 2 * n;
+            kinds |= (sd.rot[l] >= 0) << 2 | (sd.rate[l] >= 0) << 1;
         }
+        kinds |= sd.any_omega;
         /* d a/d x = -M^-1 d ID/d x: the tangents of ID, negated, into X */
-        if (any_state) {
+        if (kinds) {
             if (sd.any_omega) hub_tangent(m, ws, &sd, X);
             for (int c = 0; c < N_CHAINS; ++c) {
                 const int j0 = first_touched(m, &sd, c);
-                if (j0 < CHAIN_OFFSET(c + 1))
-                    inverse_dynamics_tangent_chain(m, ws, jws, c, j0, &sd, theta_dot, theta_ddot, X);
+                if (j0 < CHAIN_OFFSET(c + 1)) tangent_variants[kinds](m, ws, jws, c, j0, &sd, theta_dot, theta_ddot, X);
             }
         }
         solve_columns(m, ws, jws, X);

@@ -8,7 +8,9 @@
  *   SOLVER: 0 recursive (KC_SOLVER_RECURSIVE), 1 dense (KC_SOLVER_DENSE), or
  *   the name of a kernel specialized for this model (generated/kanechain_special.h,
  *   e.g. panel_n4_recursive), when built with -DKC_WITH_SPECIALS and the
- *   table of them that benchmarks/bench_kernels.py writes (kc_special_table)
+ *   table of them that benchmarks/bench_kernels.py writes (kc_special_table), or
+ *   "jacobian": kc_jacobian (the accelerations and their exact Jacobian, recursive solve;
+ *   benchmarks/bench_jacobian.py), which also prints d a / d (F_B, L_B, u), its M^-1 columns
  *
  * MODEL.txt: one "key numbers..." line per kc_model array and state input
  * (keys as in kc_model and kc_accelerations). */
@@ -85,6 +87,7 @@ typedef struct context {
     double *ws;
     const double *omega, *theta, *theta_dot, *F_B, *L_B, *u;
     double rddot[3], omegadot[3], *theta_ddot;
+    double *jws, *J;            /* "jacobian": its workspace and the (6 + n) x (9 + 3 n) Jacobian */
     int status;
 } context;
 
@@ -93,6 +96,13 @@ static void eval(void *p)
     context *c = (context *)p;
     c->status |= c->accelerations(&c->m, c->ws, c->omega, c->theta, c->theta_dot, c->F_B, c->L_B, c->u,
                                   c->rddot, c->omegadot, c->theta_ddot);
+}
+
+static void eval_jacobian(void *p)
+{
+    context *c = (context *)p;
+    c->status |= kc_jacobian(&c->m, c->ws, c->jws, c->omega, c->theta, c->theta_dot, c->F_B, c->L_B, c->u,
+                             c->rddot, c->omegadot, c->theta_ddot, c->J);
 }
 
 static void print_vec(const char *name, const double *x, int n)
@@ -108,7 +118,7 @@ int main(int argc, char **argv)
     input in;
     context c;
     kc_timing t;
-    int i, n, *offset;
+    int i, n, *offset, jacobian;
     size_t ws_doubles;
     if (argc != 5) {
         fprintf(stderr, "usage: %s MODEL.txt SOLVER SAMPLES MIN_SAMPLE_NS\n", argv[0]);
@@ -134,7 +144,10 @@ int main(int argc, char **argv)
     c.accelerations = kc_accelerations;
     c.m.solver = atoi(argv[2]);
     ws_doubles = kc_workspace_doubles(&c.m);
-    if (strcmp(argv[2], "0") != 0 && strcmp(argv[2], "1") != 0) {
+    jacobian = strcmp(argv[2], "jacobian") == 0;
+    if (jacobian) {
+        c.m.solver = 0;
+    } else if (strcmp(argv[2], "0") != 0 && strcmp(argv[2], "1") != 0) {
         const kc_special_entry *e = kc_special_table;
         while (e->name && strcmp(e->name, argv[2]) != 0) ++e;
         if (!e->name) { fprintf(stderr, "no solver or specialized kernel named %s\n", argv[2]); return 2; }
@@ -155,13 +168,24 @@ int main(int argc, char **argv)
     c.L_B = in.val[14] + 3;
     c.u = in.val[15];
     c.theta_ddot = malloc(sizeof(double) * (size_t)(n + 1));
-    t = kc_time(eval, &c, atoi(argv[3]), atof(argv[4]));
-    eval(&c);
+    if (jacobian) {
+        c.jws = malloc(sizeof(double) * (kc_jacobian_workspace_doubles(&c.m) + 1));
+        c.J = malloc(sizeof(double) * (size_t)(6 + n) * (size_t)(9 + 3 * n));
+    }
+    t = kc_time(jacobian ? eval_jacobian : eval, &c, atoi(argv[3]), atof(argv[4]));
+    (jacobian ? eval_jacobian : eval)(&c);
     if (c.status) { fprintf(stderr, "%s: kc_accelerations failed (%d)\n", argv[1], c.status); return 1; }
     printf("median_ns %.6g\nmin_ns %.6g\nq1_ns %.6g\nq3_ns %.6g\ninner %ld\nsamples %d\n",
            t.median_ns, t.min_ns, t.q1_ns, t.q3_ns, t.inner, t.samples);
     print_vec("rddot", c.rddot, 3);
     print_vec("omegadot", c.omegadot, 3);
     print_vec("theta_ddot", c.theta_ddot, n);
+    if (jacobian) {
+        int r;
+        printf("Minv");
+        for (r = 0; r < 6 + n; ++r)
+            for (i = 0; i < 6 + n; ++i) printf(" %.17g", c.J[(size_t)r * (9 + 3 * n) + 3 + 2 * n + i]);
+        printf("\n");
+    }
     return 0;
 }
