@@ -17,6 +17,7 @@ import pytest
 from kanechain.analysis.jacobian import jacobian
 from kanechain.derivation.model import Actuator, Chain, Model
 from kanechain.scenario import Gravity
+from kanechain.scenario.body_loads import BodyLoad
 from kanechain.simulation.integrate import build, initial_state
 from .support.differences import central_jacobian
 from .test_runtime_loop import everything_on
@@ -130,3 +131,14 @@ def test_friction_ramp_and_stribeck():
     x0 = initial_state(sc, sm_x0.mass_props)
     x0[12 + n:] = (0.7, 0.3, -0.2)      # in the ramp; beyond it on the Stribeck branch; Coulomb
     check(sc, 0.0, x0, prepare=near_rest_first)
+
+
+def test_loads_on_bodies_are_refused():
+    """loads on bodies are not differentiated yet: the Jacobian says so rather than leave them out"""
+    sc = everything_on(4, (2,), False)
+    sc = replace(sc, body_loads=(BodyLoad("push", sc.model.dof_names[1], np.ones(3), np.ones(3), np.ones(3)),))
+    sm = build(sc, watch=False)
+    x0 = initial_state(sc, sm.mass_props)
+    sm.start(x0)
+    with pytest.raises(RuntimeError, match="loads on bodies"):
+        sm.jacobian(0.0, x0)
