@@ -72,6 +72,7 @@ bench: $(VENV)/.bench-installed
 	$(VPY) -m benchmarks.actuator_step
 	$(VPY) -m benchmarks.interface_cost
 	$(VPY) -m benchmarks.bench_mc
+	$(VPY) -m benchmarks.implicit_step
 	$(VPY) -m benchmarks.report
 
 # both paper scenarios (Sec. VI): runs, summaries, figures in out/scenarios

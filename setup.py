@@ -18,7 +18,7 @@ setup(
         # through its kc_api capsule, so it needs the kernel's header and nothing else
         Extension("kanechain.simulation._integrate",
                   sources=["runtime/simulation/_integrate.pyx", "runtime/simulation/integrator.c",
-                           "runtime/simulation/actuators.c"],
+                           "runtime/simulation/actuators.c", "runtime/simulation/lu.c"],
                   include_dirs=["generated", "runtime/simulation"]),
     ],
     options={"build_ext": {"parallel": 2}},

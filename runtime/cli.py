@@ -171,7 +171,8 @@ def _plan(scenario, source) -> str:
         grid = (f"rk4, dt = {sim.dt:g} s, duration = {sim.duration:g} s, "
                 f"{steps} step{'s' if steps != 1 else ''}")
     else:
-        grid = (f"dopri5 (rtol {sim.rtol:g}, atol {sim.atol:g}), first step dt = {sim.dt:g} s, "
+        method = "implicit radau5" if sim.integrator == "implicit" else sim.integrator
+        grid = (f"{method} (rtol {sim.rtol:g}, atol {sim.atol:g}), first step dt = {sim.dt:g} s, "
                 f"duration = {sim.duration:g} s, adaptive steps")
     return f"{name}: {scenario.model.n_total} DOF, {grid}"
 

@@ -1,6 +1,6 @@
 """Write the paper's flexible-panel scenario (Sec. VI.B) for any number of subpanels.
 
-    python scenarios/panel_generator.py N [-o FILE] [--expand] [--mode F_HZ ZETA ...]
+    python scenarios/panel_generator.py N [-o FILE] [--expand] [--mode F_HZ ZETA ...] [--implicit RTOL]
 
 The panel is always the paper's 18 x 3 x 0.3 m, 100 kg plate on the 1000 kg
 hub, slewing to sigma_RN = [0.3, 0.4, 0.5] under MRP feedback (T = 50 s,
@@ -17,7 +17,13 @@ N = 16), mostly through the bending dampers acting on ever smaller
 subpanels.  Classic RK4 is stable only for |lambda| dt below about 2.8, so
 the generator picks the RK4 step: the paper's 0.1 s, or the largest step of
 the 1-2-5 series (a divisor of the 1 s output interval) with
-|lambda|max dt <= 1 (``--dt`` overrides it).
+|lambda|max dt <= 1 (``--dt`` overrides it).  ``--implicit RTOL`` instead
+writes ``integrator = "implicit"`` (Radau IIA, docs/scenario-format.md) at
+that rtol: its steps follow the slow motion the controller and the panel's
+first modes make, whatever the lumping (64 subpanels: the free spacecraft's
+fastest mode 1.45e4 1/s, RK4 unstable above 1.92e-4 s, 3.1 million steps;
+the implicit run at rtol 1e-8 takes 771 steps for the 600 s and is within
+2e-9 rad of a converged run: benchmarks/implicit_step.py).
 
 ``--mode F_HZ ZETA`` (one to three times, slowest first) gives target
 frequencies and damping ratios of the panel's first bending modes,
@@ -50,8 +56,7 @@ name = "flexible panel, {n} subpanels (Vaz Carneiro, Allard, Schaub, Sec. VI.B)"
 
 [simulation]
 duration = 600.0          # 10 min
-dt = {dt!r:<21}# s, RK4 ({dt_note})
-output_dt = 1.0
+{step}output_dt = 1.0
 
 [gravity]
 mu = 3.986004415e14       # Earth, m^3/s^2
@@ -177,27 +182,43 @@ def fitted_springs(chain, fit, bending_modes) -> str:
             f"c_bending = {_vec([b.hinge.c for b in bend])}\n")
 
 
+IMPLICIT_STEP = """\
+dt = 0.01                 # s, the implicit integrator's first trial step
+integrator = "implicit"   # Radau IIA of order 5: steps sized to the slow motion, not the stiff hinges
+rtol = {rtol!r}
+atol = {atol!r}
+"""
+
+
 def scenario_text(n: int, expand: bool = False, path: str = "scenarios/flexible_panel.toml",
-                  dt: float | None = None, bending_modes=None, panel=None) -> str:
+                  dt: float | None = None, bending_modes=None, panel=None,
+                  implicit_rtol: float | None = None) -> str:
     """The scenario; ``bending_modes`` [(omega_n rad/s, zeta), ...] fits the
     bending springs and dampers to them (``panel``: panel_chain's result, if
-    already at hand)."""
+    already at hand); ``implicit_rtol`` integrates with the implicit
+    integrator at that rtol (atol 1e-2 times it) instead of RK4."""
     if n < 1:
         raise ValueError(f"the number of subpanels must be >= 1, got {n}")
     chain, fit = panel if panel is not None else panel_chain(n, bending_modes)
-    lam = fastest_mode(chain)
-    if dt is None:
-        dt = next(h for h in STEPS if h * lam <= 1.0)
-        dt_note = f"fastest linearized mode {lam:.3g} 1/s, dt |lambda| = {dt * lam:.2f}"
+    if implicit_rtol is not None:  # no RK4 step to choose, so no eigenvalues to compute
+        step, flags = (IMPLICIT_STEP.format(rtol=implicit_rtol, atol=implicit_rtol * 1e-2),
+                       f" --implicit {implicit_rtol!r}")
     else:
-        dt_note = f"given; fastest linearized mode {lam:.3g} 1/s, dt |lambda| = {dt * lam:.2f}"
+        lam = fastest_mode(chain)
+        if dt is None:
+            dt = next(h for h in STEPS if h * lam <= 1.0)
+            dt_note = f"fastest linearized mode {lam:.3g} 1/s, dt |lambda| = {dt * lam:.2f}"
+        else:
+            dt_note = f"given; fastest linearized mode {lam:.3g} 1/s, dt |lambda| = {dt * lam:.2f}"
+        step = f"dt = {dt!r:<21}# s, RK4 ({dt_note})\n"
+        flags = "" if "given" not in dt_note else f" --dt {dt!r}"
     m_sub, l_sub = PANEL["mass"] / n, PANEL["length"] / n
     w, t = PANEL["width"], PANEL["thickness"]
-    flags = (" --expand" if expand else "") + ("" if "given" not in dt_note else f" --dt {dt!r}")
+    flags = (" --expand" if expand else "") + flags
     for w, z in bending_modes or ():
         flags += f" --mode {float(w / (2 * np.pi))!r} {float(z)!r}"
     head = HEAD.format(
-        n=n, expand_flag=flags, dt=dt, dt_note=dt_note, path=path, stem=Path(path).stem,
+        n=n, expand_flag=flags, step=step, path=path, stem=Path(path).stem,
         m_sub=m_sub, Ixx=m_sub * (l_sub * l_sub + t * t) / 12.0,
         Iyy=m_sub * (w * w + t * t) / 12.0, Izz=m_sub * (w * w + l_sub * l_sub) / 12.0,
         com=l_sub / 2.0, spacing=l_sub, table7=" (Table 7)" if n == 5 else "")
@@ -219,6 +240,9 @@ def main(argv=None) -> int:
                     help="write the explicit spinning_bodies chain instead of the component")
     ap.add_argument("--dt", type=float, default=None,
                     help="RK4 step in s (default: chosen from the chain's fastest mode)")
+    ap.add_argument("--implicit", type=float, default=None, metavar="RTOL",
+                    help="integrate with the implicit integrator (Radau IIA) at this rtol, atol 1e-2 "
+                         "times it, instead of RK4 (for finely lumped, stiff panels)")
     ap.add_argument("--mode", nargs=2, type=float, action="append", metavar=("F_HZ", "ZETA"),
                     help="target frequency (Hz) and damping ratio of a bending mode of the panel "
                          "cantilevered at its root; one to three times, slowest first: fits the "
@@ -226,6 +250,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error(f"the number of subpanels must be >= 1, got {args.n}")
+    if args.implicit is not None and not args.implicit > 0:
+        ap.error(f"--implicit: rtol must be > 0, got {args.implicit}")
+    if args.implicit is not None and args.dt is not None:
+        ap.error("--dt is RK4's step: not with --implicit")
     if args.dt is not None and not (args.dt > 0 and round(1.0 / args.dt) * args.dt == 1.0):
         ap.error(f"--dt must be > 0 and divide the 1 s output interval, got {args.dt}")
     targets = [(2.0 * np.pi * f, z) for f, z in args.mode or ()]
@@ -242,7 +270,7 @@ def main(argv=None) -> int:
         print(f"panel_generator: fitted {len(targets)} bending mode(s), largest relative residual "
               f"{panel[1].residual:.2g}: {fit_summary(panel[1], targets)}", file=sys.stderr)
     text = scenario_text(args.n, args.expand, args.output or f"panel_{args.n}.toml", args.dt,
-                         targets, panel)
+                         targets, panel, args.implicit)
     if args.output:
         Path(args.output).write_text(text)
     else:

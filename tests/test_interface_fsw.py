@@ -23,7 +23,7 @@ from .support.scenarios import random_scenario
 SIGMA_RN = np.array([0.1, -0.2, 0.3])
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "dopri5"])
+@pytest.mark.parametrize("integrator", ["rk4", "dopri5", "implicit"])
 def test_held_hub_torque_equals_the_built_in_sampled_controller(integrator):
     """The MRP PD written as Python flight software at period 0.05 s moves the
     spacecraft as the compiled loop's own sampled-and-held controller."""

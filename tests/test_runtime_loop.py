@@ -308,7 +308,7 @@ def test_dopri5_samples_a_held_controller_on_its_grid():
     assert np.max(np.abs(ta.theta - tb.theta)) < 1e-8
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "dopri5"])
+@pytest.mark.parametrize("integrator", ["rk4", "dopri5", "implicit"])
 def test_duration_shorter_than_output_dt_records_start_and_end(integrator):
     sc = random_scenario(18, (2,), gravity=False, duration=0.3, dt=0.1, output_dt=0.5, integrator=integrator)
     traj = run(sc)

@@ -184,7 +184,7 @@ def drift_tolerance(scenario: Scenario, steps: int) -> np.ndarray:
     rotational pair, and for the orbital pair the faster of the orbit's rate
     and the bodies' (v_CN is a nonlinear function of the hub and hinge states,
     so their truncation error reaches E_orb and H_orb_N even without gravity);
-    dopri5 up to its rtol.  Plus ROUNDOFF_PER_STEP of round-off either way."""
+    dopri5 and radau5 (implicit) up to their rtol.  Plus ROUNDOFF_PER_STEP of round-off either way."""
     sim = scenario.simulation
     if sim.integrator == "rk4":
         bodies = body_rate(scenario)

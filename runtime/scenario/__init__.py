@@ -28,7 +28,9 @@ from .outputs import Output
 from .profiles import KINDS as PROFILE_KINDS
 from .profiles import Constant, Profile, Segment, check_profile_on
 
-INTEGRATORS = ("rk4", "dopri5")
+INTEGRATORS = ("rk4", "dopri5", "implicit", "radau5")
+ADAPTIVE = ("dopri5", "implicit", "radau5")  # take rtol and atol; dt is their first trial step
+# "implicit" names the implicit method, which is Radau IIA of order 5 ("radau5")
 MULTIPLE_TOL = 1e-9  # output_dt / dt may differ from an integer by this, relative
 MAX_STEPS = 1e10     # fixed steps in a run: hours of computing, and far inside a C long
 MAX_ROWS = 1e8       # recorded rows: the trajectory is held in memory
@@ -44,8 +46,9 @@ def steps_in(interval: float, dt: float) -> int | None:
 @dataclass(frozen=True)
 class Simulation:
     """``duration`` need not be a multiple of ``dt`` (the last step is then
-    shorter).  ``rtol``/``atol`` belong to ``integrator = "dopri5"``, for which
-    ``dt`` is the first trial step."""
+    shorter).  ``rtol``/``atol`` belong to the adaptive integrators
+    (``"dopri5"``, and ``"implicit"``, i.e. ``"radau5"``), for which ``dt`` is
+    the first trial step."""
 
     duration: float
     dt: float
@@ -83,12 +86,13 @@ class Simulation:
             value = getattr(self, key)
             if value is None:
                 continue
-            if self.integrator != "dopri5":
-                raise ModelError(key, "applies to integrator = \"dopri5\" only")
+            if self.integrator not in ADAPTIVE:
+                raise ModelError(key, "applies to the adaptive integrators only "
+                                      f"({', '.join(ADAPTIVE)})")
             object.__setattr__(self, key, as_scalar(value, key))
             if not getattr(self, key) > 0.0:
                 raise ModelError(key, f"must be > 0, got {getattr(self, key)}")
-        if self.integrator == "dopri5":
+        if self.integrator in ADAPTIVE:
             if self.rtol is None:
                 object.__setattr__(self, "rtol", 1e-10)
             if self.atol is None:

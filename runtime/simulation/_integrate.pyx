@@ -64,6 +64,8 @@ cdef extern from "integrator.h" nogil:
         kc_piecewise load_profile
     ctypedef struct kc_layout:
         long hub, body, s, r_s, r_sc, i_sc
+    ctypedef struct kc_radau:
+        long n_jac, n_lu, n_fev, n_newton
     ctypedef struct kc_sim:
         const kc_api *api
         const kc_model *model
@@ -99,6 +101,9 @@ cdef extern from "integrator.h" nogil:
         double *out_loads
         double *scratch
         double *jac_scratch
+        double *implicit
+        int *implicit_ints
+        kc_radau radau
         double *ws
         double *u
         double *x
@@ -111,13 +116,16 @@ cdef extern from "integrator.h" nogil:
         int failed_what
         double failed_change
         double *x
-    int KC_RK4, KC_DOPRI5
+    int KC_RK4, KC_DOPRI5, KC_RADAU5
     int KC_AUX_R_CN, KC_AUX_V_CN, KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT
     int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_L_EXT, KC_AUX_F_EXT, KC_AUX_V_GG, KC_AUX_N
     int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP, KC_ERR_DRIFT, KC_ERR_JACOBIAN
+    int KC_ERR_SINGULAR
     int KC_WATCH_E_ORB, KC_WATCH_H_ORB, KC_WATCH_E_ROT, KC_WATCH_H_ROT, KC_LOAD_ROW
     int kc_sim_nx(const kc_sim *s)
     size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles)
+    size_t kc_sim_implicit_doubles(const kc_model *m)
+    size_t kc_sim_implicit_ints(const kc_model *m)
     int kc_sim_start(kc_sim *s, const double *x0)
     int kc_sim_advance(kc_sim *s, long max_steps)
     int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot)
@@ -139,7 +147,8 @@ LOAD_ROW = KC_LOAD_ROW      # per load in a recorded row: F_N, T_N, r_PN_N
 # the fields of kc_actuator (actuators.h), in order: one row of ``act`` per DOF
 ACTUATOR_FIELDS = ("u_max", "u_min", "P_max", "Omega_max", "f_coulomb", "f_static", "beta_static",
                    "Omega_limit_cycle", "law")
-METHODS = {"rk4": KC_RK4, "dopri5": KC_DOPRI5}
+# "implicit" is the documented alias of the implicit method, Radau IIA of order 5
+METHODS = {"rk4": KC_RK4, "dopri5": KC_DOPRI5, "radau5": KC_RADAU5, "implicit": KC_RADAU5}
 # the columns of a recorded aux row (integrator.h's KC_AUX_* layout), by trajectory field
 AUX = dict(r_CN_N=slice(KC_AUX_R_CN, KC_AUX_R_CN + 3), v_CN_N=slice(KC_AUX_V_CN, KC_AUX_V_CN + 3),
            E_orb=KC_AUX_E_ORB, H_orb_N=slice(KC_AUX_H_ORB, KC_AUX_H_ORB + 3), E_rot=KC_AUX_E_ROT,
@@ -147,7 +156,7 @@ AUX = dict(r_CN_N=slice(KC_AUX_R_CN, KC_AUX_R_CN + 3), v_CN_N=slice(KC_AUX_V_CN,
            sigma_BR=slice(KC_AUX_SIGMA_BR, KC_AUX_SIGMA_BR + 3), m_sc=KC_AUX_M_SC,
            L_ext_B=slice(KC_AUX_L_EXT, KC_AUX_L_EXT + 3), F_ext_N=slice(KC_AUX_F_EXT, KC_AUX_F_EXT + 3), V_gg=KC_AUX_V_GG)
 DONE, MORE, PAUSED = KC_DONE, KC_MORE, KC_PAUSED
-FACTOR, NONFINITE, DRIFT = KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_DRIFT
+FACTOR, NONFINITE, DRIFT, SINGULAR = KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_DRIFT, KC_ERR_SINGULAR
 WATCH = {"E_orb": KC_WATCH_E_ORB, "H_orb_N": KC_WATCH_H_ORB, "E_rot": KC_WATCH_E_ROT,
          "H_rot_N": KC_WATCH_H_ROT}
 ERRORS = {
@@ -156,6 +165,7 @@ ERRORS = {
     KC_ERR_STEP: "the adaptive step size fell below round-off",
     KC_ERR_DRIFT: "a conserved quantity moved more than the divergence bound per step",
     KC_ERR_JACOBIAN: "the Jacobian of loads on bodies ([[load]]) is not implemented",
+    KC_ERR_SINGULAR: "the implicit integrator's Newton matrix stayed singular while its step was halved",
 }
 
 
@@ -185,6 +195,8 @@ cdef class Simulator:
     cdef public object out_t, out_x, out_aux, out_ref, out_motor, out_locked, out_loads
     cdef readonly object locked, u_cmd   # changed in place only: the loop points into them
     cdef double[::1] _scratch, _jac_scratch
+    cdef double[::1] _implicit
+    cdef int[::1] _implicit_ints
     cdef int[::1] _stribeck
     cdef kc_body_load *_loads       # n_loads (at least one), PyMem_Calloc'd
     cdef public int nx, n_total, n_loads
@@ -331,6 +343,13 @@ cdef class Simulator:
         self.s.out_motor = &om[0, 0]
         self._scratch = np.zeros(kc_sim_scratch_doubles(self.s.model, api.workspace_doubles(self.s.model)))
         self.s.scratch = &self._scratch[0]
+        self.s.implicit = NULL
+        self.s.implicit_ints = NULL
+        if method == KC_RADAU5:  # the Jacobian and Newton matrices, only for the implicit method
+            self._implicit = np.zeros(kc_sim_implicit_doubles(self.s.model))
+            self._implicit_ints = np.zeros(kc_sim_implicit_ints(self.s.model), dtype=np.intc)
+            self.s.implicit = &self._implicit[0]
+            self.s.implicit_ints = &self._implicit_ints[0]
         kc_sim_init(&self.s)
         self._jac_scratch = np.zeros(kc_sim_jacobian_doubles(&self.s))
         self.s.jac_scratch = &self._jac_scratch[0]
@@ -575,6 +594,13 @@ cdef class Simulator:
     @property
     def rejected(self):
         return self.s.rejected
+
+    @property
+    def implicit_counts(self):
+        """radau5's work so far: Jacobians, factorizations (each a real and a complex
+        one), derivative evaluations and Newton iterations."""
+        return dict(jacobians=self.s.radau.n_jac, factorizations=self.s.radau.n_lu,
+                    derivatives=self.s.radau.n_fev, newton_iterations=self.s.radau.n_newton)
 
     @property
     def rows(self):

@@ -218,7 +218,8 @@ def failure(scenario: Scenario, sm, rc: int) -> str:
             pass
     x = sm.state()
     blew_up = rc in (NONFINITE, DRIFT) or not np.all(np.isfinite(x)) or sim.dt > limit
-    head = f"{sim.integrator.upper()} {'diverged' if blew_up else 'stopped'} at t = {sm.failed_t:.6g} s"
+    name = "radau5" if sim.integrator == "implicit" else sim.integrator
+    head = f"{name.upper()} {'diverged' if blew_up else 'stopped'} at t = {sm.failed_t:.6g} s"
     if rc == NONFINITE:
         what = f"{_state_entry(scenario, int(np.flatnonzero(~np.isfinite(x))[0]))} became non-finite"
     elif rc == DRIFT:

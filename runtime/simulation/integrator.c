@@ -1,6 +1,8 @@
 /* kanechain runtime: the compiled integration loop (see integrator.h). */
 #include "integrator.h"
 
+#include "lu.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -12,6 +14,8 @@
 #define X_THETA 12
 
 int kc_sim_nx(const kc_sim *s) { return 12 + 2 * s->model->n_total; }
+
+static void radau_carve(kc_sim *s); /* radau5's pieces of the implicit scratch */
 
 /* scratch: kernel workspace, hinge torques, state, stage state, 7 stage
  * derivatives, the new state, held motor torques, rates at the step's start,
@@ -40,6 +44,7 @@ void kc_sim_init(kc_sim *s) {
     s->u_prev = p;
     p += s->model->n_total;
     s->dcm_BS = p;
+    if (s->implicit) radau_carve(s);
 }
 
 size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles) {
@@ -707,18 +712,37 @@ static int dopri5_step(kc_sim *s, double t, double h, double *err) {
     return 0;
 }
 
+/* the adaptive loops: a pause within round-off of where the steps landed (a recorded row) is here */
+static int pause_reached(const kc_sim *s) {
+    return s->t_pause > 0.0 && s->t >= s->t_pause - 1e-12 * fmax(1.0, fabs(s->t_pause));
+}
+
+/* the adaptive loops land on the next recorded time, controller sample or pause */
+static double step_target(const kc_sim *s) {
+    double target = s->t_out[s->next_row];
+    if (s->controller && s->ctrl_period > 0.0 && s->next_sample < target) target = s->next_sample;
+    if (s->t_pause > 0.0 && s->t_pause < target) target = s->t_pause;
+    return target;
+}
+
+/* after an adaptive step: a sample within round-off of where the step landed
+ * (a recorded row) is due now; 1 when the held torque was sampled */
+static int sample_if_due(kc_sim *s) {
+    if (!(s->controller && s->ctrl_period > 0.0) || s->t < s->next_sample - 1e-12 * fmax(1.0, s->next_sample))
+        return 0;
+    sample_controller(s);
+    long k = (long)floor(s->t / s->ctrl_period + 0.5) + 1;
+    s->next_sample = (double)k * s->ctrl_period;
+    return 1;
+}
+
 static int advance_dopri5(kc_sim *s, long max_steps) {
     int nx = kc_sim_nx(s);
     long budget = max_steps;
     while (s->next_row < s->n_out) {
-        int pause = s->t_pause > 0.0;
-        /* a pause within round-off of where the steps landed (a recorded row) is here */
-        if (pause && s->t >= s->t_pause - 1e-12 * fmax(1.0, fabs(s->t_pause))) return KC_PAUSED;
+        if (pause_reached(s)) return KC_PAUSED;
         if (max_steps > 0 && budget-- == 0) return KC_MORE;
-        double target = s->t_out[s->next_row];
-        int hold = s->controller && s->ctrl_period > 0.0;
-        if (hold && s->next_sample < target) target = s->next_sample;
-        if (pause && s->t_pause < target) target = s->t_pause;
+        double target = step_target(s);
         double h = s->h, t = s->t;
         int clipped = 0;
         if (t + h >= target - 1e-12 * fabs(target) - 1e-300) { h = target - t; clipped = 1; }
@@ -743,26 +767,460 @@ static int advance_dopri5(kc_sim *s, long max_steps) {
             s->k1_valid = 0;
         }
         if (!all_finite(s->x, nx)) { s->failed_t = s->t; return KC_ERR_NONFINITE; }
-        /* a sample within round-off of where the step landed (a recorded row) is due now */
-        if (hold && s->t >= s->next_sample - 1e-12 * fmax(1.0, s->next_sample)) {
-            sample_controller(s);
-            s->k1_valid = 0;
-            long k = (long)floor(s->t / s->ctrl_period + 0.5) + 1;
-            s->next_sample = (double)k * s->ctrl_period;
-        }
+        if (sample_if_due(s)) s->k1_valid = 0;
         if (s->t >= s->t_out[s->next_row] && (rc = record_row(s))) return rc;
     }
     return KC_DONE;
+}
+
+/* ---- radau5: Radau IIA of order 5 for stiff chains ------------------------
+ *
+ * Hairer & Wanner, Solving ODEs II (2nd ed.), Sec. IV.8, and their code
+ * RADAU5: the three-stage collocation method at c = (4 - sqrt 6)/10,
+ * (4 + sqrt 6)/10, 1, solved by simplified Newton with the exact Jacobian
+ * J = d xdot / d x at the step's start (kc_sim_jacobian); T^-1 A^-1 T splits
+ * the 3 nx system into one real matrix (gamma/h I - J) and one complex
+ * ((alpha + i beta)/h I - J), factored by lu.c.  Error estimate, Newton stop,
+ * Gustafsson's predictive step control and the rules for keeping J and the
+ * factors are RADAU5's (7 iterations, safety 0.9, steps shrunk by at most 5
+ * and grown by at most 8, the step kept when the new one is within 1-1.2
+ * times it), with J kept while Newton contracts by 0.1 or better (RADAU5's
+ * advice when J is costly: here each new J means new factors, the cost that
+ * dominates; on the 64-subpanel panel 0.1 takes 3 Jacobians and 36
+ * factorizations over 60 s where its default 0.001 took 76 and 104).
+ * Every stage is the loop's derivative() at its own time, so profiles, the
+ * controller, motor limits and friction enter as in the explicit loops.
+ *
+ * The kinematic rows r' = v and theta' = theta_dot are exact and linear, so
+ * they are eliminated from each Newton matrix (a Schur complement, exact
+ * algebra): g z_p - z_v(p) = r_p gives z_p = (r_p + z_v(p)) / g, and the
+ * matrices left have m = 9 + n_total rows instead of 12 + 2 n_total
+ * (RADAU5's M1 reduction for second-order systems, here with the MRP rows kept). */
+
+#define RD_NIT 7
+#define RD_THET 0.1
+#define RD_SAFE 0.9
+#define RD_FACL 5.0        /* h may shrink by at most this ... */
+#define RD_FACR 0.125      /* ... and grow by at most 1 / this per step */
+#define RD_QUOT1 1.0
+#define RD_QUOT2 1.2
+#define RD_UROUND 1e-16
+
+static const double RD_T[3][3] = {
+    {9.1232394870892942792e-02, -0.14125529502095420843, -3.0029194105147424492e-02},
+    {0.24171793270710701896, 0.20412935229379993199, 0.38294211275726193779},
+    {0.96604818261509293619, 1.0, 0.0}};
+static const double RD_TI[3][3] = {
+    {4.3255798900631553510, 0.33919925181580986954, 0.54177053993587487119},
+    {-4.1787185915519047273, -0.32768282076106238708, 0.47662355450055045196},
+    {-0.50287263494578687595, 2.5719269498556054292, -0.59603920482822492497}};
+
+/* the method's constants: nodes, the eigenvalues gamma, alpha +- i beta of A^-1, the error weights */
+typedef struct { double c1, c2, c1m1, c2m1, c1mc2, gamma, alpha, beta, dd1, dd2, dd3; } rd_consts;
+
+static rd_consts radau_consts(void) {
+    rd_consts k;
+    double sq6 = sqrt(6.0), c81 = cbrt(81.0), c9 = cbrt(9.0);
+    k.c1 = (4.0 - sq6) / 10.0;
+    k.c2 = (4.0 + sq6) / 10.0;
+    k.c1m1 = k.c1 - 1.0;
+    k.c2m1 = k.c2 - 1.0;
+    k.c1mc2 = k.c1 - k.c2;
+    k.dd1 = -(13.0 + 7.0 * sq6) / 3.0;
+    k.dd2 = (-13.0 + 7.0 * sq6) / 3.0;
+    k.dd3 = -1.0 / 3.0;
+    double u1 = (6.0 + c81 - c9) / 30.0, al = (12.0 - c81 + c9) / 60.0, be = (c81 + c9) * sqrt(3.0) / 60.0;
+    double cno = al * al + be * be;
+    k.gamma = 1.0 / u1;
+    k.alpha = al / cno;
+    k.beta = be / cno;
+    return k;
+}
+
+/* the reduced unknowns: a < 9 is x[3 + a] (v, sigma, omega), a >= 9 is theta_dot[a - 9];
+ * the position whose velocity is reduced unknown a (-1: none) */
+static int rd_full(int n, int a) { return a < 9 ? 3 + a : X_THETA + n + (a - 9); }
+static int rd_position(int a) { return a < 3 ? a : (a >= 9 ? X_THETA + (a - 9) : -1); }
+
+size_t kc_sim_implicit_doubles(const kc_model *m) {
+    size_t n = (size_t)m->n_total, nx = 12 + 2 * n, mm = 9 + n;
+    return nx * nx + 3 * mm * mm + 10 * nx + 2 * mm;
+}
+
+size_t kc_sim_implicit_ints(const kc_model *m) { return 2 * (9 + (size_t)m->n_total) + (size_t)m->n_total; }
+
+static void radau_carve(kc_sim *s) {
+    kc_radau *r = &s->radau;
+    size_t n = (size_t)s->model->n_total, nx = 12 + 2 * n, mm = 9 + n;
+    double *p = s->implicit;
+    r->J = p; p += nx * nx;
+    r->E1 = p; p += mm * mm;
+    r->E2r = p; p += mm * mm;
+    r->E2i = p; p += mm * mm;
+    for (int i = 0; i < 3; ++i) {
+        r->z[i] = p; p += nx;
+        r->w[i] = p; p += nx;
+        r->cont[i] = p; p += nx;
+    }
+    r->scal = p; p += nx;
+    r->rq = p; p += mm;
+    r->rqi = p;
+    r->piv1 = s->implicit_ints;
+    r->piv2 = s->implicit_ints + mm;
+    r->locked_jac = s->implicit_ints + 2 * mm;
+}
+
+/* J was taken with other hinges locked than now (a lock event, flight software) */
+static int radau_locks_changed(const kc_sim *s) {
+    const kc_model *m = s->model;
+    for (int i = 0; i < m->n_total; ++i)
+        if ((m->locked && m->locked[i]) != s->radau.locked_jac[i]) return 1;
+    return 0;
+}
+
+/* the factors of g I - J (real g = gamma / h) and (a + i b) I - J, reduced (see above) */
+static int radau_factor(kc_sim *s, double g, double a, double b) {
+    kc_radau *r = &s->radau;
+    const int n = s->model->n_total, nx = kc_sim_nx(s), m = 9 + n;
+    double d = a * a + b * b, inv_r = a / d, inv_i = -b / d; /* 1 / (a + i b) */
+    for (int i = 0; i < m; ++i) {
+        const double *Ji = r->J + (size_t)rd_full(n, i) * nx;
+        double *e1 = r->E1 + (size_t)i * m, *er = r->E2r + (size_t)i * m, *ei = r->E2i + (size_t)i * m;
+        for (int j = 0; j < m; ++j) {
+            double jq = Ji[rd_full(n, j)];
+            int p = rd_position(j);
+            double jp = p >= 0 ? Ji[p] : 0.0;
+            e1[j] = -jq - jp / g;
+            er[j] = -jq - jp * inv_r;
+            ei[j] = -jp * inv_i;
+        }
+        e1[i] += g;
+        er[i] += a;
+        ei[i] += b;
+    }
+    if (kc_lu_factor(m, r->E1, r->piv1)) return 1;
+    if (kc_lu_factor_complex(m, r->E2r, r->E2i, r->piv2)) return 1;
+    r->n_lu++;
+    return 0;
+}
+
+/* x1 <- (g I - J)^-1 x1 with the real factors */
+static void radau_solve_real(kc_sim *s, double g, double *x1) {
+    kc_radau *r = &s->radau;
+    const int n = s->model->n_total, nx = kc_sim_nx(s), m = 9 + n;
+    for (int i = 0; i < m; ++i) { /* r_Q + J_QP r_P / g */
+        const double *Ji = r->J + (size_t)rd_full(n, i) * nx;
+        double acc = x1[rd_full(n, i)], jp = 0.0;
+        for (int p = 0; p < 3; ++p) jp += Ji[p] * x1[p];
+        for (int p = 0; p < n; ++p) jp += Ji[X_THETA + p] * x1[X_THETA + p];
+        r->rq[i] = acc + jp / g;
+    }
+    kc_lu_solve(m, r->E1, r->piv1, r->rq);
+    for (int i = 0; i < m; ++i) {
+        int f = rd_full(n, i), p = rd_position(i);
+        x1[f] = r->rq[i];
+        if (p >= 0) x1[p] = (x1[p] + r->rq[i]) / g;
+    }
+}
+
+/* (x2 + i x3) <- ((a + i b) I - J)^-1 (x2 + i x3) with the complex factors */
+static void radau_solve_complex(kc_sim *s, double a, double b, double *x2, double *x3) {
+    kc_radau *r = &s->radau;
+    const int n = s->model->n_total, nx = kc_sim_nx(s), m = 9 + n;
+    double d = a * a + b * b, inv_r = a / d, inv_i = -b / d;
+    for (int i = 0; i < m; ++i) {
+        const double *Ji = r->J + (size_t)rd_full(n, i) * nx;
+        double pr = 0.0, pi = 0.0;
+        for (int p = 0; p < 3; ++p) { pr += Ji[p] * x2[p]; pi += Ji[p] * x3[p]; }
+        for (int p = 0; p < n; ++p) { pr += Ji[X_THETA + p] * x2[X_THETA + p]; pi += Ji[X_THETA + p] * x3[X_THETA + p]; }
+        int f = rd_full(n, i);
+        r->rq[i] = x2[f] + pr * inv_r - pi * inv_i;
+        r->rqi[i] = x3[f] + pr * inv_i + pi * inv_r;
+    }
+    kc_lu_solve_complex(m, r->E2r, r->E2i, r->piv2, r->rq, r->rqi);
+    for (int i = 0; i < m; ++i) {
+        int f = rd_full(n, i), p = rd_position(i);
+        x2[f] = r->rq[i];
+        x3[f] = r->rqi[i];
+        if (p >= 0) { /* (r_p + z_v) / (a + i b) */
+            double ur = x2[p] + r->rq[i], ui = x3[p] + r->rqi[i];
+            x2[p] = ur * inv_r - ui * inv_i;
+            x3[p] = ur * inv_i + ui * inv_r;
+        }
+    }
+}
+
+static double radau_norm(const kc_sim *s, const double *v, const double *scal) {
+    int nx = kc_sim_nx(s);
+    double e = 0.0;
+    for (int i = 0; i < nx; ++i) { double q = v[i] / scal[i]; e += q * q; }
+    return sqrt(e / nx);
+}
+
+/* outcome of one radau5 attempt */
+#define RD_ACCEPT 0
+#define RD_REJECT 1   /* error too large: *h_new proposed */
+#define RD_NEWTON 2   /* Newton did not converge (or a stage failed): retry with h * *h_new */
+
+/* One attempt from (s->t, s->x) over h: RD_ACCEPT with the new state in s->xnew,
+ * or RD_REJECT / RD_NEWTON, and the proposed next step (RD_NEWTON: a factor)
+ * in *h_new; a negative status is an error. */
+static int radau5_attempt(kc_sim *s, double h, double *h_new, int *newt_out) {
+    kc_radau *r = &s->radau;
+    const rd_consts k = radau_consts();
+    const int nx = kc_sim_nx(s);
+    const double t = s->t, *x = s->x;
+    double *xt = s->xtmp, *y0 = s->k[0];
+    double **z = r->z, **w = r->w;
+    int rc;
+    if (s->hinges.act) { /* a held torque that changes at this step makes y0 stale */
+        memcpy(s->u_prev, s->u_held, sizeof(double) * (size_t)s->model->n_total);
+        hold_motor_torques(s, t, x);
+        if (memcmp(s->u_prev, s->u_held, sizeof(double) * (size_t)s->model->n_total)) s->k1_valid = 0;
+    }
+    if (!s->k1_valid) {
+        if ((rc = derivative(s, t, x, y0))) return rc;
+        r->n_fev++;
+        s->k1_valid = 1;
+    }
+    if (!r->jac_ok || radau_locks_changed(s)) {
+        if ((rc = kc_sim_jacobian(s, t, x, r->J, NULL))) return rc;
+        for (int i = 0; i < s->model->n_total; ++i)
+            r->locked_jac[i] = s->model->locked && s->model->locked[i];
+        r->n_jac++;
+        r->jac_ok = 1;
+        r->jac_fresh = 1;
+        r->lu_ok = 0;
+    }
+    double g = k.gamma / h, a = k.alpha / h, b = k.beta / h;
+    /* factors of a step equal to this one but for round-off (steps that divide
+     * an output interval evenly) are kept: they are Newton's matrix, not the method */
+    if (!r->lu_ok || !(fabs(h - r->h_lu) <= 1e-9 * h)) {
+        if (radau_factor(s, g, a, b)) { /* singular: halve the step, at most 5 times in a row */
+            if (++r->nsing >= 5) return KC_ERR_SINGULAR;
+            r->lu_ok = 0;
+            *h_new = 0.5;
+            return RD_NEWTON;
+        }
+        r->nsing = 0;
+        r->lu_ok = 1;
+        r->h_lu = h;
+    }
+    const double gl = k.gamma / r->h_lu, al = k.alpha / r->h_lu, bl = k.beta / r->h_lu;
+    for (int i = 0; i < nx; ++i) r->scal[i] = r->atol + r->rtol * fabs(x[i]);
+    /* starting values: the last step's collocation polynomial, extrapolated */
+    if (r->first || !r->cont_ok) {
+        for (int j = 0; j < 3; ++j) {
+            memset(z[j], 0, sizeof(double) * (size_t)nx);
+            memset(w[j], 0, sizeof(double) * (size_t)nx);
+        }
+    } else {
+        double c3q = h / r->h_old, c1q = k.c1 * c3q, c2q = k.c2 * c3q;
+        for (int i = 0; i < nx; ++i) {
+            double ak1 = r->cont[0][i], ak2 = r->cont[1][i], ak3 = r->cont[2][i];
+            double z1 = c1q * (ak1 + (c1q - k.c2m1) * (ak2 + (c1q - k.c1m1) * ak3));
+            double z2 = c2q * (ak1 + (c2q - k.c2m1) * (ak2 + (c2q - k.c1m1) * ak3));
+            double z3 = c3q * (ak1 + (c3q - k.c2m1) * (ak2 + (c3q - k.c1m1) * ak3));
+            z[0][i] = z1; z[1][i] = z2; z[2][i] = z3;
+            for (int j = 0; j < 3; ++j) w[j][i] = RD_TI[j][0] * z1 + RD_TI[j][1] * z2 + RD_TI[j][2] * z3;
+        }
+    }
+    /* simplified Newton */
+    const double cs[3] = {k.c1, k.c2, 1.0};
+    int newt = 0;
+    double dynold = 0.0, thqold = 0.0;
+    r->faccon = pow(fmax(r->faccon, RD_UROUND), 0.8);
+    r->theta = RD_THET;
+    for (;;) {
+        if (newt >= RD_NIT) { *h_new = 0.5; return RD_NEWTON; }
+        for (int j = 0; j < 3; ++j) {
+            for (int i = 0; i < nx; ++i) xt[i] = x[i] + z[j][i];
+            if (derivative(s, t + cs[j] * h, xt, z[j])) { *h_new = 0.5; return RD_NEWTON; }
+        }
+        r->n_fev += 3;
+        for (int i = 0; i < nx; ++i) { /* T^-1 F - (A^-1 (x) I / h) W, transformed */
+            double a1 = z[0][i], a2 = z[1][i], a3 = z[2][i];
+            z[0][i] = RD_TI[0][0] * a1 + RD_TI[0][1] * a2 + RD_TI[0][2] * a3 - g * w[0][i];
+            double s2 = RD_TI[1][0] * a1 + RD_TI[1][1] * a2 + RD_TI[1][2] * a3;
+            double s3 = RD_TI[2][0] * a1 + RD_TI[2][1] * a2 + RD_TI[2][2] * a3;
+            z[1][i] = s2 - (a * w[1][i] - b * w[2][i]);
+            z[2][i] = s3 - (a * w[2][i] + b * w[1][i]);
+        }
+        radau_solve_real(s, gl, z[0]);
+        radau_solve_complex(s, al, bl, z[1], z[2]);
+        newt++;
+        r->n_newton++;
+        double dyno = 0.0;
+        for (int i = 0; i < nx; ++i) {
+            double q1 = z[0][i] / r->scal[i], q2 = z[1][i] / r->scal[i], q3 = z[2][i] / r->scal[i];
+            dyno += q1 * q1 + q2 * q2 + q3 * q3;
+        }
+        dyno = sqrt(dyno / (3.0 * nx));
+        if (!isfinite(dyno)) { *h_new = 0.5; return RD_NEWTON; }
+        if (newt > 1 && newt < RD_NIT) { /* the contraction rate: diverging, or too slow to make it */
+            double thq = dyno / dynold;
+            r->theta = newt == 2 ? thq : sqrt(thq * thqold);
+            thqold = thq;
+            if (r->theta < 0.99) {
+                r->faccon = r->theta / (1.0 - r->theta);
+                double dyth = r->faccon * dyno * pow(r->theta, RD_NIT - 1 - newt) / r->fnewt;
+                if (dyth >= 1.0) {
+                    double qnewt = fmax(1e-4, fmin(20.0, dyth));
+                    *h_new = 0.8 * pow(qnewt, -1.0 / (4.0 + RD_NIT - 1 - newt));
+                    return RD_NEWTON;
+                }
+            } else { *h_new = 0.5; return RD_NEWTON; }
+        }
+        dynold = fmax(dyno, RD_UROUND);
+        for (int i = 0; i < nx; ++i) {
+            double f1 = w[0][i] + z[0][i], f2 = w[1][i] + z[1][i], f3 = w[2][i] + z[2][i];
+            w[0][i] = f1; w[1][i] = f2; w[2][i] = f3;
+            for (int j = 0; j < 3; ++j) z[j][i] = RD_T[j][0] * f1 + RD_T[j][1] * f2 + RD_T[j][2] * f3;
+        }
+        if (r->faccon * dyno <= r->fnewt) break;
+    }
+    *newt_out = newt;
+    /* error estimate (RADAU5's estrad): (gamma/h I - J)^-1 (y0 + sum_i e_i Z_i / h) */
+    double *e = w[0], *f2 = w[1];
+    for (int i = 0; i < nx; ++i) {
+        f2[i] = (k.dd1 * z[0][i] + k.dd2 * z[1][i] + k.dd3 * z[2][i]) / h;
+        e[i] = f2[i] + y0[i];
+    }
+    radau_solve_real(s, gl, e);
+    double err = radau_norm(s, e, r->scal);
+    if (!(err < 1.0) && (r->first || r->reject)) { /* a stiff component can spoil it: once more through f */
+        for (int i = 0; i < nx; ++i) xt[i] = x[i] + e[i];
+        if (derivative(s, t, xt, e)) { *h_new = 0.5; return RD_NEWTON; }
+        r->n_fev++;
+        for (int i = 0; i < nx; ++i) e[i] += f2[i];
+        radau_solve_real(s, gl, e);
+        err = radau_norm(s, e, r->scal);
+    }
+    if (!isfinite(err)) { *h_new = 0.5; return RD_NEWTON; } /* before fmax, which drops a NaN */
+    err = fmax(err, 1e-10);
+    double fac = fmin(RD_SAFE, RD_SAFE * (1.0 + 2.0 * RD_NIT) / (newt + 2.0 * RD_NIT));
+    double quot = fmax(RD_FACR, fmin(RD_FACL, pow(err, 0.25) / fac));
+    if (err >= 1.0) {
+        *h_new = h / quot;
+        return RD_REJECT;
+    }
+    if (r->n_accepted > 0) { /* Gustafsson's predictive controller */
+        double facgus = (r->h_acc / h) * pow(err * err / r->err_acc, 0.25) / RD_SAFE;
+        facgus = fmax(RD_FACR, fmin(RD_FACL, facgus));
+        quot = fmax(quot, facgus);
+    }
+    r->h_acc = h;
+    r->err_acc = fmax(1e-2, err);
+    *h_new = h / quot;
+    for (int i = 0; i < nx; ++i) s->xnew[i] = x[i] + z[2][i];
+    /* the collocation polynomial, for the next step's starting values */
+    for (int i = 0; i < nx; ++i) {
+        double c1 = (z[1][i] - z[2][i]) / k.c2m1;
+        double ak = (z[0][i] - z[1][i]) / k.c1mc2;
+        double acont3 = (ak - z[0][i] / k.c1) / k.c2;
+        double c2 = (ak - c1) / k.c1m1;
+        r->cont[0][i] = c1;
+        r->cont[1][i] = c2;
+        r->cont[2][i] = c2 - acont3;
+    }
+    return RD_ACCEPT;
+}
+
+/* after a rejection: keep J if it is the one at this step's start, else take it anew */
+static void radau_after_reject(kc_radau *r) {
+    r->reject = 1;
+    if (!r->jac_fresh) r->jac_ok = 0;
+}
+
+static int advance_radau5(kc_sim *s, long max_steps) {
+    kc_radau *r = &s->radau;
+    int nx = kc_sim_nx(s);
+    long budget = max_steps;
+    while (s->next_row < s->n_out) {
+        if (pause_reached(s)) return KC_PAUSED;
+        if (max_steps > 0 && budget-- == 0) return KC_MORE;
+        double target = step_target(s);
+        double h = s->h, t = s->t;
+        int clipped = 0;
+        if (t + h >= target - 1e-12 * fabs(target) - 1e-300) { h = target - t; clipped = 1; }
+        else { /* equal steps to the target, none longer than proposed: the same step, and
+                * so the same factors, all the way (clipping only the last would refactor twice) */
+            double q = ceil((target - t) / h * (1.0 - 1e-12));
+            h = (target - t) / q;
+        }
+        if (!(h > 1e-14 * fmax(1.0, fabs(t)))) { s->failed_t = t; return KC_ERR_STEP; }
+        double h_new = h;
+        int newt = 0;
+        int rc = radau5_attempt(s, h, &h_new, &newt);
+        if (rc < 0) { s->failed_t = t; return rc; }
+        if (rc == RD_NEWTON) {
+            s->rejected++;
+            s->h = h * h_new;
+            radau_after_reject(r);
+            continue;
+        }
+        if (rc == RD_REJECT) {
+            s->rejected++;
+            s->h = r->first ? 0.1 * h : h_new;
+            radau_after_reject(r);
+            continue;
+        }
+        memcpy(s->x, s->xnew, sizeof(double) * (size_t)nx);
+        s->k1_valid = 0;
+        s->t = clipped ? target : t + h;
+        s->step++;
+        r->n_accepted++;
+        r->first = 0;
+        r->h_old = h;
+        r->cont_ok = 1;
+        r->jac_fresh = 0;
+        if (r->reject) h_new = fmin(h_new, h);
+        r->reject = 0;
+        /* keep h (and so the factors) when the new one is within quot1-quot2 times it
+         * and Newton converged fast; take a new J unless it did */
+        double qt = h_new / h;
+        if (!(r->theta <= RD_THET && qt >= RD_QUOT1 && qt <= RD_QUOT2)) {
+            if (!(r->theta <= RD_THET)) r->jac_ok = 0;
+        } else h_new = h;
+        s->h = clipped ? fmax(h_new, s->h) : h_new;
+        if (dot3(s->x + X_SIGMA, s->x + X_SIGMA) > 1.0) { /* a jump of sigma: start afresh */
+            switch_mrp(s->x);
+            r->jac_ok = 0;
+            r->cont_ok = 0;
+        }
+        if (!all_finite(s->x, nx)) { s->failed_t = s->t; return KC_ERR_NONFINITE; }
+        sample_if_due(s);
+        if (s->t >= s->t_out[s->next_row] && (rc = record_row(s))) return rc;
+    }
+    return KC_DONE;
+}
+
+static void radau_restart(kc_sim *s) {
+    kc_radau *r = &s->radau;
+    r->jac_ok = 0;
+    r->cont_ok = 0;
+}
+
+static void radau_start(kc_sim *s) {
+    kc_radau *r = &s->radau;
+    memset(&r->h_lu, 0, sizeof *r - offsetof(kc_radau, h_lu));
+    /* RADAU5's reading of the tolerances: the error estimate is of lower order */
+    r->rtol = 0.1 * pow(s->rtol, 2.0 / 3.0);
+    r->atol = r->rtol * (s->atol / s->rtol);
+    r->fnewt = fmax(10.0 * RD_UROUND / r->rtol, fmin(0.03, sqrt(r->rtol)));
+    r->faccon = 1.0;
+    r->first = 1;
 }
 
 void kc_sim_set_state(kc_sim *s, const double *x) {
     memcpy(s->x, x, sizeof(double) * (size_t)kc_sim_nx(s));
     switch_mrp(s->x);
     s->k1_valid = 0;
+    radau_restart(s);
 }
 
 void kc_sim_inputs_changed(kc_sim *s) {
-    s->k1_valid = 0;
+    s->k1_valid = 0; /* radau5 takes J anew if the locks changed (radau_locks_changed) */
     hold_motor_torques(s, s->t, s->x);
     if (s->next_row > 0 && s->out_t[s->next_row - 1] == s->t) {
         write_row(s, s->next_row - 1);
@@ -790,11 +1248,13 @@ int kc_sim_start(kc_sim *s, const double *x0) {
     hold_motor_torques(s, 0.0, s->x);
     sample_controller(s);
     s->next_sample = s->ctrl_period > 0.0 ? s->ctrl_period : 0.0;
+    if (s->method == KC_RADAU5) radau_start(s);
     if (!all_finite(s->x, nx)) return KC_ERR_NONFINITE;
     return record_row(s);
 }
 
 int kc_sim_advance(kc_sim *s, long max_steps) {
+    if (s->method == KC_RADAU5) return advance_radau5(s, max_steps);
     return s->method == KC_DOPRI5 ? advance_dopri5(s, max_steps) : advance_rk4(s, max_steps);
 }
 

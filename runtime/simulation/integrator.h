@@ -1,7 +1,9 @@
 /* kanechain runtime: the compiled integration loop.
  *
  * Integrates x = [r_BN_N, v_BN_N, sigma_BN, omega_BN_B, theta, theta_dot]
- * with classic RK4 (fixed step) or Dormand-Prince 5(4) (adaptive), calling
+ * with classic RK4 (fixed step), Dormand-Prince 5(4) (adaptive) or, for
+ * stiff chains, the implicit Radau IIA method of order 5 (adaptive, Hairer &
+ * Wanner's RADAU5 with the exact Jacobian kc_sim_jacobian), calling
  * the generated kernel through its kc_api table (generated/kanechain_kernel.h).
  * Once per step: each hinge's motor command through its limits (actuators.h),
  * from the rates at the start of the step, held over the step.
@@ -21,6 +23,7 @@
 
 #define KC_RK4 0
 #define KC_DOPRI5 1
+#define KC_RADAU5 2
 
 /* status of kc_sim_advance */
 #define KC_DONE 0
@@ -31,6 +34,7 @@
 #define KC_PAUSED 2           /* reached the pause (flight software, events) */
 #define KC_ERR_DRIFT (-4)     /* a watched conserved quantity moved more than drift_bound per step */
 #define KC_ERR_JACOBIAN (-5)  /* kc_sim_jacobian: loads on bodies are not differentiated */
+#define KC_ERR_SINGULAR (-6)  /* radau5: the Newton matrix stayed singular as the step was halved */
 
 /* bits of kc_sim.watch: the conserved quantities of this motion */
 #define KC_WATCH_E_ORB 1
@@ -111,6 +115,25 @@ typedef struct kc_hinges {
     const kc_actuator *act;         /* n_total motor limits and friction, or NULL: none */
 } kc_hinges;
 
+/* radau5's state between steps (integrator.c, advance_radau5).  Its arrays
+ * are carved from the caller's implicit scratch (kc_sim_implicit_doubles
+ * long) and pivots (kc_sim_implicit_ints) by kc_sim_init. */
+typedef struct kc_radau {
+    double *J;                      /* d xdot / d x (nx x nx), kc_sim_jacobian */
+    double *E1, *E2r, *E2i;         /* the Newton matrices, reduced to m = 9 + n_total rows (factored) */
+    double *z[3], *w[3];            /* stage increments Z_i and their transform W = T^-1 Z */
+    double *cont[3];                /* the collocation polynomial of the last step (extrapolation) */
+    double *scal, *rq, *rqi;        /* error weights; reduced right-hand sides (re, im) */
+    int *piv1, *piv2;
+    int *locked_jac;                /* n_total: the locked flags J was taken with */
+    double h_lu;                    /* the step the Newton matrices were factored for */
+    double rtol, atol, fnewt;       /* internal tolerances (0.1 rtol^(2/3)) and the Newton stop */
+    double faccon, theta, h_old, h_acc, err_acc;
+    int jac_ok, jac_fresh, lu_ok, cont_ok, first, reject, nsing;
+    long n_accepted;
+    long n_jac, n_lu, n_fev, n_newton;  /* Jacobians, factorization pairs, derivatives, Newton iterations */
+} kc_radau;
+
 typedef struct kc_sim {
     /* model and inputs (owned by the caller) */
     const kc_api *api;
@@ -127,13 +150,13 @@ typedef struct kc_sim {
     kc_inputs in;
 
     /* time grid */
-    int method;                     /* KC_RK4 or KC_DOPRI5 */
+    int method;                     /* KC_RK4, KC_DOPRI5 or KC_RADAU5 */
     double dt, duration;
     long n_steps;                   /* rk4: number of steps, the last one last_h long */
     double last_h;
     long out_stride;                /* rk4: steps between rows */
     long ctrl_stride;               /* rk4: steps between controller samples (0: every stage) */
-    double rtol, atol;              /* dopri5 */
+    double rtol, atol;              /* dopri5, radau5 */
 
     /* divergence watch at each recorded row (0: off): between two rows a
      * watched quantity may change by at most drift_bound per step taken,
@@ -158,6 +181,11 @@ typedef struct kc_sim {
     double *scratch;
     /* scratch of kc_sim_jacobian (owned by the caller, kc_sim_jacobian_doubles long) */
     double *jac_scratch;
+
+    /* radau5 only (else NULL): kc_sim_implicit_doubles and kc_sim_implicit_ints long */
+    double *implicit;
+    int *implicit_ints;
+    kc_radau radau;
 
     /* pieces of scratch, set by kc_sim_init */
     double *ws, *u, *x, *xtmp, *k[7], *xnew;
@@ -186,7 +214,10 @@ typedef struct kc_sim {
 
 int kc_sim_nx(const kc_sim *s);
 size_t kc_sim_scratch_doubles(const kc_model *m, size_t ws_doubles);
-/* after api, model and scratch are set: carve the scratch */
+/* radau5's scratch beside the common one */
+size_t kc_sim_implicit_doubles(const kc_model *m);
+size_t kc_sim_implicit_ints(const kc_model *m);
+/* after api, model and scratch (and implicit, implicit_ints for radau5) are set: carve them */
 void kc_sim_init(kc_sim *s);
 /* x0 copied in; records row 0. Returns 0 or an error status. */
 int kc_sim_start(kc_sim *s, const double *x0);
