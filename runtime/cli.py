@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from . import arguments
+from .analysis import linearize as linear
 from .analysis import plausibility, verify
 from .analysis.advice import step_warning
 from .analysis.plotting import FIGURES, all_figures, conservation_figure
@@ -109,12 +110,38 @@ def _add_modes(sub) -> None:
     m.set_defaults(handler=cmd_modes)
 
 
+def _at(text: str):
+    if text == linear.EQUILIBRIUM:
+        return text
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a time in s or 'equilibrium', got {text!r}") from None
+    if not (x >= 0.0 and math.isfinite(x)):
+        raise argparse.ArgumentTypeError(f"must be a finite time >= 0 s, got {text!r}")
+    return x
+
+
+def _add_linearize(sub) -> None:
+    g = sub.add_parser("linearize", help="A, B, C, D about a state of the scenario (docs/linearize.md)")
+    g.add_argument("scenario", help="scenario file (.toml)")
+    g.add_argument("--at", type=_at, default=0.0, metavar="TIME",
+                   help="linearize about the state at TIME s of the run (default 0: the initial "
+                        "state), or 'equilibrium': at rest, the hinges where their springs balance")
+    g.add_argument("--inputs", nargs="+", default=["*"], metavar="NAME",
+                   help="input names or patterns, e.g. 'loads.L_B[*]' '*.u_motor' (default: all)")
+    g.add_argument("--outputs", nargs="+", metavar="NAME",
+                   help="state names or patterns, e.g. 'hub.sigma_BN[*]' '*.theta' (default: the state)")
+    g.add_argument("-o", "--output", required=True, metavar="LIN.npz", help="write the model here")
+    g.set_defaults(handler=cmd_linearize)
+
+
 def _add_mc(sub) -> None:
     campaign_commands.add_parser(sub)
     sub.choices["mc"].set_defaults(handler=campaign_commands.main)
 
 
-COMMANDS = [_add_run, _add_verify, _add_plot, _add_modes, _add_mc]
+COMMANDS = [_add_run, _add_verify, _add_plot, _add_modes, _add_linearize, _add_mc]
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -323,6 +350,16 @@ def cmd_modes(args) -> int:
         if len(result.omega_n) > MAX_DRAWN:
             print(f"drew the first {MAX_DRAWN} of {len(result.omega_n)} modes")
     return 0
+
+
+def cmd_linearize(args) -> int:
+    src = arguments.scenario_input(args.scenario)
+    out = arguments.output_file(args.output, "-o", (".npz",), inputs=[src])
+    lin = linear.linearize(load(src), at=args.at, inputs=args.inputs, outputs=args.outputs)
+    print(linear.summary(lin))
+    linear.save(lin, out)
+    print(f"wrote {out}")
+    return OK
 
 
 def main(argv=None) -> int:
