@@ -241,3 +241,23 @@ def test_no_equilibrium_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("kanechain: at: no equilibrium at the scenario's attitude") and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_a_load_on_a_body_is_differentiated_or_refused():
+    """The thruster at the arm's tip turns with the link: at t = 130 s (firing),
+    A must carry its dependence on the state (8th-order central differences of
+    the loop's own derivative, 1e-7 of A's scale), or linearize must refuse."""
+    s = kc.load(ROOT / "scenarios" / "arm_thruster.toml")
+    try:
+        lin = linear.linearize(s, at=130.0)
+    except ModelError as err:
+        assert str(err).startswith("load")
+        return
+    sm, x = linear.operating_point(s, 130.0)
+    f = lambda y: sm.derivative(130.0, y)  # noqa: E731
+    coef = np.array([1 / 280, -4 / 105, 1 / 5, -4 / 5, 0, 4 / 5, -1 / 5, 4 / 105, -1 / 280])
+    A = np.empty_like(lin.A)
+    for j in range(len(x)):
+        h = 1e-3 * max(1.0, abs(x[j]))
+        A[:, j] = sum(c * f(x + (k - 4) * h * np.eye(len(x))[j]) for k, c in enumerate(coef) if c) / h
+    assert np.abs(A - lin.A).max() <= 1e-7 * np.abs(lin.A).max()
