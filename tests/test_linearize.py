@@ -251,7 +251,7 @@ def test_a_load_on_a_body_is_differentiated_or_refused():
     try:
         lin = linear.linearize(s, at=130.0)
     except ModelError as err:
-        assert str(err).startswith("load")
+        assert str(err).startswith("load.thruster: linearize does not differentiate loads on bodies")
         return
     sm, x = linear.operating_point(s, 130.0)
     f = lambda y: sm.derivative(130.0, y)  # noqa: E731
