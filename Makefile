@@ -22,15 +22,28 @@ COMPILED := pyproject.toml setup.py templates/build.py $(shell find runtime gene
 
 # What a run needs and nothing else (pyproject.toml's dependencies), as a
 # user installs it (a plain, not editable, install): make demo.
-# pip byte-compiles every module it installs on one core (itself in the venv,
-# the throw-away build environment, every dependency); PIP_NO_COMPILE skips that
-# and compileall then compiles the installed modules on every core, all but the
-# packages' own test suites, which nothing imports.
+# Two things keep a fresh clone's install short:
+# - pip byte-compiles every module it installs on one core (itself in the venv,
+#   the throw-away build environment, every dependency); PIP_NO_COMPILE skips
+#   that and compileall then compiles the installed modules on every core, all
+#   but the packages' own test suites, which nothing imports;
+# - what `pip install .` does one after the other, building the package's
+#   wheel (mostly the C compiler) and installing its dependencies (mostly
+#   unpacking), runs side by side, and then the wheel is installed.
 SITE = $(VENV)/lib/python3.*/site-packages
 # (pip, too, goes on past a module it cannot compile)
 COMPILE_SITE = $(VPY) -m compileall -qq -j 0 -x '/tests?/' $(SITE) || true
+# [project] dependencies, each quoted for the shell
+RUN_DEPS = $(shell $(PY) -c "import tomllib; print(' '.join(repr(d) for d in \
+	tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']))")
+WHEELS := build/wheel
 $(VENV)/.installed-run: $(VENV)/bin/activate $(COMPILED)
-	PIP_NO_COMPILE=1 $(VPIP) install -q .
+	rm -rf $(WHEELS)
+	PIP_NO_COMPILE=1 $(VPIP) wheel -q --no-deps -w $(WHEELS) . & wheel=$$!; \
+	PIP_NO_COMPILE=1 $(VPIP) install -q $(RUN_DEPS); deps=$$?; \
+	wait $$wheel && test $$deps = 0
+	PIP_NO_COMPILE=1 $(VPIP) install -q --force-reinstall --no-deps $(WHEELS)/kanechain-*.whl
+	$(VPIP) check -q >/dev/null
 	$(COMPILE_SITE)
 	touch $@
 
