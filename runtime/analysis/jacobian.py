@@ -21,6 +21,7 @@ import numpy as np
 
 from ..scenario import Scenario
 from ..simulation.integrate import build, initial_state
+from ..simulation.trajectory import column_names
 
 STATE_VECTORS = ("r_BN_N", "v_BN_N", "sigma_BN", "omega_BN_B")
 INPUT_VECTORS = ("L_B", "F_N")
@@ -40,12 +41,13 @@ class Jacobian:
 
 
 def state_names(dof_names) -> tuple[str, ...]:
-    vectors = [f"{v}[{k}]" for v in STATE_VECTORS for k in (1, 2, 3)]
-    return tuple(vectors + [f"theta({d})" for d in dof_names] + [f"theta_dot({d})" for d in dof_names])
+    vectors = [c for v in STATE_VECTORS for c in column_names(v, width=3)]
+    return tuple(vectors + column_names("theta", dof_names) + column_names("theta_dot", dof_names))
 
 
 def input_names(dof_names) -> tuple[str, ...]:
-    return tuple([f"{v}[{k}]" for v in INPUT_VECTORS for k in (1, 2, 3)] + [f"u_motor({d})" for d in dof_names])
+    return tuple([c for v in INPUT_VECTORS for c in column_names(v, width=3)]
+                 + column_names("u_motor", dof_names))
 
 
 def jacobian(scenario: Scenario, t: float = 0.0, x=None, *, simulator=None, solver: str = "recursive") -> Jacobian:

@@ -27,6 +27,14 @@ SPEC_KEYS = {
 DOF_KEYS = ("theta", "theta_dot", "theta_ref", "theta_dot_ref", "u_command", "u_applied")
 
 
+def column_names(key: str, dof_names=None, width: int = 0) -> list[str]:
+    """The CSV columns of one key (docs/scenario-format.md, "CSV"): ``key(dof)``
+    for each DOF when ``dof_names`` is given, else ``key[1]`` ... ``key[width]``."""
+    if dof_names is not None:
+        return [f"{key}({d})" for d in dof_names]
+    return [f"{key}[{j}]" for j in range(1, width + 1)]
+
+
 @dataclass
 class Trajectory:
     """A run's recorded rows: one named array per key of the trajectory file
@@ -120,8 +128,7 @@ class Trajectory:
                 header.append(key)
                 columns.append(a.astype(float))
                 continue
-            labels = (names if key in DOF_KEYS else [str(j) for j in range(1, a.shape[1] + 1)])
-            header += [f"{key}({n})" if key in DOF_KEYS else f"{key}[{n}]" for n in labels]
+            header += column_names(key, names if key in DOF_KEYS else None, a.shape[1])
             columns += list(a.astype(float).T)
         with atomic_path(Path(path)) as tmp:
             np.savetxt(tmp, np.column_stack(columns), delimiter=",", fmt="%.17g",
