@@ -37,7 +37,7 @@ from kanechain.scenario import HubState, Scenario, Simulation
 from kanechain.simulation.integrate import run
 from tests.support.panel import HUB_OMEGA, panel_model
 from .basilisk_step import CHUNKS, loop_ns_per_step
-from .results_io import RESULTS, merge_rows
+from .results_io import not_written_because, save_rows
 
 PANEL_DOF = 10
 FRICTION = Actuator(f_coulomb=0.005, f_static=0.01, beta_static=0.05)
@@ -106,15 +106,11 @@ def main(argv=None) -> int:
               f"(median of {len(s)}, min {min(s) / 1e3:.2f})")
     ratio = med[True] / med[False]
     print(f"friction costs {ratio:.3f}x the frictionless step")
-    if args.quick:
-        print("(quick run: results.json not written)")
-        return 0
     rows = [dict(benchmark="friction-step", impl="kanechain-no-friction", n=n, ns_per_step=med[False],
                  dt=dt, duration=args.duration),
             dict(benchmark="friction-step", impl="kanechain-friction", n=n, ns_per_step=med[True],
                  dt=dt, duration=args.duration, ratio_vs_no_friction=ratio)]
-    merge_rows(rows)
-    print(f"wrote {len(rows)} rows to {RESULTS}")
+    save_rows(rows, not_written_because(args))
     return 0
 
 

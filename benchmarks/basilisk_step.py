@@ -45,7 +45,7 @@ import numpy as np
 
 from tests.support.basilisk_model import HubState, build_basilisk, run_basilisk
 from tests.support.panel import HUB_OMEGA, panel_model, panel_scenario_toml
-from .results_io import RESULTS, merge_rows
+from .results_io import not_written_because, save_rows
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -224,11 +224,7 @@ def main(argv=None) -> int:
                                  runs=len(kw), dt=pdt, duration=args.process_duration,
                                  speedup_vs_basilisk=bmed / kmed))
 
-    if args.quick or args.no_write:
-        print("(quick run: results.json not written)" if args.quick else "(results.json not written)")
-    else:
-        merge_rows(rows)
-        print(f"wrote {len(rows)} rows to {RESULTS}")
+    save_rows(rows, not_written_because(args))
     return 0
 
 

@@ -37,7 +37,7 @@ from kanechain.templates.build import C_FLAGS
 from tests.support.kernel_chain import SIZES, chain_model, chain_state
 from .bench_kernels import (AGREE_TOL, BUILD, CPP, PIN_DEFINES, QUIET, _build, build_kernel, cmeel_prefix,
                             kc_input_text, rel_diff, run_timer, setup_info)
-from .results_io import RESULTS, merge_rows
+from .results_io import RESULTS, not_written_because, save_rows
 
 BENCHMARK = "jacobian-eval"
 
@@ -102,11 +102,7 @@ def main(argv=None) -> int:
     rows = []
     for n in args.sizes:
         rows += bench_size(n, exes, args)
-    if args.quick or args.no_write:
-        print("(results.json not written)")
-    else:
-        merge_rows(rows, args.results, jacobian_bench_setup=setup_info())
-        print(f"wrote {len(rows)} rows into {args.results}")
+    save_rows(rows, not_written_because(args), args.results, jacobian_bench_setup=setup_info())
     return 0
 
 

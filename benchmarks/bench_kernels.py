@@ -80,7 +80,7 @@ from kanechain.derivation.model import Model
 from kanechain.templates.build import C_FLAGS, compiler
 
 from tests.support.kernel_chain import SIZES, chain_model, chain_state
-from .results_io import RESULTS, cpu_flags, merge_rows
+from .results_io import RESULTS, cpu_flags, not_written_because, save_rows
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -393,11 +393,7 @@ def main(argv=None) -> int:
     rows = []
     for n in args.sizes:
         rows += bench_size(n, exes, args)
-    if args.quick or args.no_write:
-        print("(results.json not written)")
-    else:
-        merge_rows(rows, args.results, kernel_bench_setup=setup_info())
-        print(f"wrote {len(rows)} rows into {args.results}")
+    if save_rows(rows, not_written_because(args), args.results, kernel_bench_setup=setup_info()):
         from .report import main as report
         report(["--results", str(args.results), "--out", str(args.results.with_suffix(".md"))])
     return 0

@@ -64,7 +64,7 @@ from kanechain.simulation.integrate import run as integrate
 from tests.support.basilisk_model import set_spinning_body
 
 from . import concurrency
-from .results_io import merge_rows
+from .results_io import not_written_because, save_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "flexible_panel.toml"
@@ -405,8 +405,7 @@ def main(argv=None) -> int:
                    if ("plain-run", 2) in by else "")
         print(f"kanechain 2 workers / 1 worker = {by['kanechain-mc', 2] / by['kanechain-mc', 1]:.2f}x"
               f"{ceiling}")
-    if not args.no_save:
-        merge_rows(rows, mc_check=checks)
+    save_rows(rows, not_written_because(args), mc_check=checks)
     return 0
 
 

@@ -53,7 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .results_io import RESULTS, merge_rows
+from .results_io import not_written_because, save_rows
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -273,12 +273,8 @@ def main(argv=None) -> int:
                      probes=probes, timed_duration=T, integration_s_timed=rk_integration,
                      process_s_timed=rk_process, integration_s=rk_integration_full,
                      process_s=rk_process_full, steps=int(round(duration / dt_rk4))))
-    if args.quick or args.no_write:
-        print("(quick run: results.json not written)" if args.quick else "(results.json not written)")
+    if not save_rows(rows, not_written_because(args)):
         print(json.dumps(rows, indent=1))
-    else:
-        merge_rows(rows)
-        print(f"wrote {len(rows)} rows to {RESULTS}")
     return 0
 
 

@@ -58,7 +58,7 @@ from kanechain.simulation.fsw import Command
 from kanechain.simulation.integrate import run
 from tests.support import SCENARIOS
 from tests.support.panel import HUB_OMEGA, panel_model
-from .results_io import RESULTS, merge_rows
+from .results_io import not_written_because, save_rows
 
 N_PANEL = 64
 PEERS = ("pinocchio", "Basilisk", "eigenpy")
@@ -227,11 +227,7 @@ def main(argv=None) -> int:
             print(f"interface_cost: the {group} process failed (status {p.returncode})", file=sys.stderr)
             return 1
         rows += rows_of(group, json.loads(p.stdout), DURATIONS[group][1 if args.quick else 0])
-    if args.quick:
-        print("(quick run: results.json not written)")
-        return 0
-    merge_rows(rows)
-    print(f"wrote {len(rows)} rows to {RESULTS}")
+    save_rows(rows, not_written_because(args))
     return 0
 
 

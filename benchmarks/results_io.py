@@ -74,3 +74,24 @@ def merge_rows(rows: list[dict], path: Path = RESULTS, **extra) -> None:
     m.update(extra)
     with atomic_path(path) as tmp:
         Path(tmp).write_text(json.dumps(data, indent=1) + "\n")
+
+
+def not_written_because(args) -> str | None:
+    """Why a script's run leaves results.json alone (its --quick or --no-write), or None."""
+    if getattr(args, "quick", False):
+        return "quick run"
+    if getattr(args, "no_write", False) or getattr(args, "no_save", False):
+        return "--no-write"
+    return None
+
+
+def save_rows(rows: list[dict], reason_not: str | None, path: Path = RESULTS, **extra) -> bool:
+    """Merge ``rows`` (see merge_rows) and say where, or say why they were not
+    written; True when written.  Every benchmark script ends with this, so the
+    figures of a quick or a --no-write run can never land in results.json."""
+    if reason_not:
+        print(f"({reason_not}: results.json not written)")
+        return False
+    merge_rows(rows, Path(path), **extra)
+    print(f"wrote {len(rows)} rows to {path}")
+    return True

@@ -109,3 +109,28 @@ def test_rounds_pair_each_ratio_with_its_own_round(tmp_path):
     merge_rows([dict(kernel_row("pinocchio-aba", 1, 1000.0), ratio_to_fastest_pinocchio=1.0),
                 dict(kernel_row("kanechain-c-recursive", 1, 310.0), ratio_to_fastest_pinocchio=0.31)], path)
     assert "| 1 | `pinocchio-aba` 1000 ns | 310 ns (0.31x) |" in render(path)
+
+
+def save_rows(rows, path, **flags):
+    """benchmarks.results_io.save_rows with the reason a script derives from its flags."""
+    code = ("import json, sys, types; from benchmarks.results_io import save_rows, not_written_because; "
+            "a = json.loads(sys.argv[1]); "
+            "print(save_rows(a['rows'], not_written_because(types.SimpleNamespace(**a['flags'])), a['path']))")
+    args = json.dumps(dict(rows=rows, path=str(path), flags=flags))
+    return subprocess.run([sys.executable, "-c", code, args], cwd=ROOT, check=True,
+                          capture_output=True, text=True).stdout.splitlines()
+
+
+def test_quick_and_no_write_runs_leave_results_alone(tmp_path):
+    path = tmp_path / "results.json"
+    merge_rows([kernel_row("kanechain-c", 4, 300.0)], path)
+    before = path.read_bytes()
+    for flags, reason in (({"quick": True}, "quick run"), ({"no_write": True}, "--no-write"),
+                          ({"no_save": True}, "--no-write")):
+        assert save_rows([kernel_row("kanechain-c", 4, 1.0)], path, **flags) == \
+            [f"({reason}: results.json not written)", "False"]
+        assert path.read_bytes() == before
+    assert save_rows([kernel_row("kanechain-c", 4, 1.0)], path, quick=False) == \
+        [f"wrote 1 rows to {path}", "True"]
+    rows = this_cpu(json.loads(path.read_text()))["rows"]
+    assert [r["ns_per_eval"] for r in rows] == [1.0]
