@@ -213,7 +213,11 @@ def _kind(v) -> str:
     if isinstance(v, dict):
         return "a table"
     if isinstance(v, list):
-        return f"an array of {len(v)}" if len(v) != 1 else "an array of 1"
+        # the right length with a wrong element inside: name the element, or
+        # "expected an array of 3 numbers, got an array of 3" says nothing
+        bad = next(((i, x) for i, x in enumerate(v, start=1) if not (_is_number(x) or isinstance(x, list))),
+                   None)
+        return f"an array of {len(v)}" + ("" if bad is None else f" whose element [{bad[0]}] is {_kind(bad[1])}")
     return f"{type(v).__name__} {v!r}"
 
 
