@@ -338,7 +338,7 @@ def cmd_modes(args) -> int:
     result = modal.solve(system)
     for line in notes(scenario):
         print(f"kanechain modes: note: {line}", file=sys.stderr)
-    print(modal.table(result))
+    print(modal.table(result, dict(zip(scenario.model.dof_names, scenario.model.dof_labels))))
     if out is not None:
         modes_file.save(result, out, scenario.name)
         print(f"wrote {out}")

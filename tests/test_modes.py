@@ -258,6 +258,18 @@ def test_command_writes_the_modes_file(tmp_path, capsys):
         assert int(f["n_rigid"]) == 6 and f["shapes"].shape == (10, 16)
 
 
+def test_command_names_hinges_as_the_component_does(capsys):
+    """The table and the notes name a DOF the way the component and the error
+    messages do (arm.link[2].axis[1]); the file keeps the trajectory's DOF names."""
+    assert main(["modes", "scenarios/robotic_arm.toml", "--hub", "fixed"]) == 0
+    printed = capsys.readouterr()
+    rows = printed.out.splitlines()[2:]
+    assert len(rows) == 4 and all(r.split()[-1].startswith("arm.link[") for r in rows)
+    assert ("reference profiles are forcing, left out: arm.link[1].axis[1], arm.link[1].axis[2], "
+            "arm.link[2].axis[1], arm.link[2].axis[2]") in printed.err
+    assert "arm.body[" not in printed.out + printed.err
+
+
 @pytest.mark.parametrize("args,says", [
     (["modes", "missing.toml"], "missing.toml"),
     (["modes", "scenarios/flexible_panel.toml", "-o", "no/such/folder/m.npz"], "-o"),

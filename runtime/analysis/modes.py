@@ -142,9 +142,11 @@ def solve(system: SecondOrderSystem) -> Modes:
                  system.coordinates, system.hub, system.n_hub)
 
 
-def table(modes: Modes) -> str:
+def table(modes: Modes, labels: dict[str, str] | None = None) -> str:
     """The modes as a text table: frequency, damping, participation (percent
-    of the hinges' coupling to each hub direction) and the hinge that moves most."""
+    of the hinges' coupling to each hub direction) and the hinge that moves most,
+    named by ``labels`` (a DOF name -> the component's name for it) where given."""
+    labels = labels or {}
     head = (f"{len(modes.eigenvalues)} structural modes, {modes.n_rigid} rigid "
             f"(zero-frequency) left out, hub {modes.hub}"
             + (f", {len(modes.overdamped)} overdamped" if len(modes.overdamped) else ""))
@@ -156,7 +158,7 @@ def table(modes: Modes) -> str:
         pct = " ".join(f"{100 * p:6.1f}" for p in modes.participation[r])
         hinge = modes.coordinates[modes.n_hub + int(np.argmax(np.abs(modes.shapes[r, modes.n_hub:])))]
         lines.append(f"{r + 1:>4} {modes.omega_n[r]:14.7g} {modes.frequency_hz[r]:12.7g} "
-                     f"{modes.zeta[r]:10.4g} {pct}  {hinge}")
+                     f"{modes.zeta[r]:10.4g} {pct}  {labels.get(hinge, hinge)}")
     if len(modes.overdamped):
         lines.append("overdamped decay rates 1/s: "
                      + ", ".join(f"{s:.4g}" for s in modes.overdamped))

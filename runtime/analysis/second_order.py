@@ -133,6 +133,7 @@ def notes(scenario: Scenario) -> list[str]:
     out = []
     bodies = scenario.bodies()
     names = scenario.model.dof_names
+    labels = dict(zip(names, scenario.model.dof_labels))   # as the components name them, the way errors do
     free = [(name, b) for name, b in zip(names, bodies) if not b.hinge.locked]
     if np.any(scenario.hub_state.omega_BN_B) or any(b.hinge.theta_dot for _, b in free):
         out.append("the initial rates are ignored: the modes are those at rest "
@@ -140,10 +141,10 @@ def notes(scenario: Scenario) -> list[str]:
     # At rest the hinges are in equilibrium when their torque vanishes:
     # u_motor - k (theta - theta_ref) = 0.  Off it, the modes are still those of
     # the structure at the given angles (the preload is a constant forcing).
-    off = [name for name, b in free
+    off = [labels[name] for name, b in free
            if name not in scenario.profiles
            and b.hinge.u_motor - b.hinge.k * (b.hinge.theta - b.hinge.theta_ref) != 0.0]
-    moving = [name for name, _ in free if name in scenario.profiles]
+    moving = [labels[name] for name, _ in free if name in scenario.profiles]
     if off:
         out.append("hinge torque not zero at the initial angles (off the spring's reference): "
                    + ", ".join(off) + "; modes are at the initial angles, the preload is left out")
