@@ -3,13 +3,15 @@ before/after figure for kernel work on a loaded machine (wall-clock timings are 
 
     python -m benchmarks.kernel_instructions                    # recursive, N = 1, 2, ..., 64
     python -m benchmarks.kernel_instructions --solver 1 --sizes 64
+    python -m benchmarks.kernel_instructions --solver jacobian      # kc_jacobian
 
 The C timing program of benchmarks/bench_kernels.py (benchmarks/cpp/kc_kernel_bench.c, the
 general kernel, the benchmark's chain and state) is built with C_FLAGS but ``-march=x86-64-v3``
 for ``-march=native`` (AVX2 and FMA: valgrind cannot run AVX-512 code, so this counts the
 code of an AVX2 machine, not what ``make bench`` times on an AVX-512 one), and run under
 callgrind with one timed call after its warm-up; the count is the inclusive instructions of
-every ``kc_accelerations`` call divided by their number.  Same inputs every call: the count
+every ``kc_accelerations`` call (``kc_jacobian`` for ``--solver jacobian``) divided by their
+number.  Same inputs every call: the count
 is exact and repeatable.  The kernel is compiled to assembly and each register-to-register
 ``vmovq`` assembled in its other encoding (``{load}``, F3 0F 7E): valgrind 3.19 has no
 decoder for the 66 0F D6 one the assembler picks; same instruction, same count.
@@ -50,19 +52,21 @@ def build() -> Path:
 
 
 def instructions(exe: Path, model_file: Path, solver: str) -> float:
+    function = "kc_jacobian" if solver == "jacobian" else "kc_accelerations"
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
         subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
-                        "--toggle-collect=kc_accelerations", str(exe), str(model_file), solver, "1", "0"],
+                        f"--toggle-collect={function}", str(exe), str(model_file), solver, "1", "0"],
                        check=True, capture_output=True)
         total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
     return int(total.group(1)) / CALLS
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description="callgrind instructions per kc_accelerations call")
+    ap = argparse.ArgumentParser(description="callgrind instructions per kc_accelerations (or kc_jacobian) call")
     ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
-    ap.add_argument("--solver", default="0", choices=("0", "1"), help="0 recursive (default), 1 dense")
+    ap.add_argument("--solver", default="0", choices=("0", "1", "jacobian"),
+                    help="0 recursive (default), 1 dense, jacobian: kc_jacobian (recursive)")
     args = ap.parse_args(argv)
     exe = build()
     for n in args.sizes:

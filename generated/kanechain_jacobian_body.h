@@ -10,8 +10,8 @@
  * generalized-force form is Eqs. 48-57), the analytic route of Carpentier & Mansard (2018) gives
  *     da/dq = M^-1,    da/dx = -M^-1 dID/dx at fixed a.
  * dID/dx is forward-mode (tangent) propagation through the outward kinematics of Eqs. 17-30 and
- * the inward sums, vectorized over KC_JL directions at once (the loops over lanes are what the
- * compiler turns into vector instructions).  A direction touches only part of the recursion:
+ * the inward sums, vectorized over KC_JL directions at once (one machine vector of doubles per
+ * quantity).  A direction touches only part of the recursion:
  * omega_BN_B every body but no frame; theta_dot_j and theta_j the bodies from j on of j's chain,
  * theta_j by rotating them about s_j through S_j; the inputs no kinematics at all.  A block of
  * directions starts at the first body it touches and goes through the terms of the kinds it holds
@@ -28,7 +28,18 @@
 #error "include kanechain_kernel_body.h first"
 #endif
 
-#define KC_JL 8  /* directions propagated together */
+/* Directions propagated together: one machine vector of doubles (a kc_vl, below); the
+ * workspace's tangent slots have room for 8 */
+#if defined(__AVX512F__)
+#define KC_JL 8
+#elif defined(__AVX__)
+#define KC_JL 4
+#else
+#define KC_JL 2
+#endif
+#if KC_JL > 8
+#error "KC_JL exceeds the workspace's JACOBIAN_LANES"
+#endif
 
 /* ---- Jacobian workspace layout (templates/layout.py) ---- */
 #define KC_JBODY_OMEGA_SB 0  /* 3: omega_{S_i/B} (Eq. 27) */
@@ -57,93 +68,121 @@ static size_t jacobian_workspace_doubles(const kc_model *m)
     return (size_t)N_TOTAL * KC_JBODY_DOUBLES + 36 + (size_t)(6 + N_TOTAL) * KC_JL;
 }
 
-/* ---- 3-vectors of KC_JL lanes, [component][lane] ---- */
-typedef double lane3[3][KC_JL];
+/* ---- 3-vectors of KC_JL lanes, [component][lane] ----
+ * A kc_vl holds one number per direction (GCC/Clang vector extensions), one machine register:
+ * gcc unrolled plain loops over the lanes and left them mostly scalar, and it moves a vector
+ * wider than the machine's through memory piece by piece (callgrind, x86-64-v3, N = 64: 3.78 M
+ * instructions per Jacobian with loops over 8 lanes, 2.19 M with 8-lane vectors on AVX2, 1.44 M
+ * with 4-lane ones). */
+typedef double kc_vl __attribute__((vector_size(8 * KC_JL)));
+typedef kc_vl lane3[3];
+#define KC_LANE static inline __attribute__((always_inline))
 
-/* o (+)= a x b, a a plain vector, b one per lane */
-static inline void lcross_pl(const double a[3], const lane3 b, lane3 o)
+/* x in every lane (spelled out: gcc widens a plain scalar operand of a vector op less well) */
+KC_LANE kc_vl vl_splat(double x)
 {
-    for (int l = 0; l < KC_JL; ++l) {
-        const double x = a[1] * b[2][l] - a[2] * b[1][l];
-        const double y = a[2] * b[0][l] - a[0] * b[2][l];
-        const double z = a[0] * b[1][l] - a[1] * b[0][l];
-        o[0][l] = x; o[1][l] = y; o[2][l] = z;
-    }
+#if KC_JL == 8
+    return (kc_vl){x, x, x, x, x, x, x, x};
+#elif KC_JL == 4
+    return (kc_vl){x, x, x, x};
+#else
+    return (kc_vl){x, x};
+#endif
 }
 
-static inline void ladd_cross_pl(double k, const double a[3], const lane3 b, lane3 o)
+KC_LANE kc_vl vl_load(const double *p)
 {
-    for (int l = 0; l < KC_JL; ++l) {
-        o[0][l] += k * (a[1] * b[2][l] - a[2] * b[1][l]);
-        o[1][l] += k * (a[2] * b[0][l] - a[0] * b[2][l]);
-        o[2][l] += k * (a[0] * b[1][l] - a[1] * b[0][l]);
-    }
+    kc_vl v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+
+KC_LANE void vl_store(double *p, kc_vl v)
+{
+    memcpy(p, &v, sizeof v);
+}
+
+/* o (+)= a x b, a a plain vector, b one per lane */
+KC_LANE void lcross_pl(const double a[3], const lane3 b, lane3 o)
+{
+    const kc_vl a0 = vl_splat(a[0]), a1 = vl_splat(a[1]), a2 = vl_splat(a[2]);
+    const kc_vl x = a1 * b[2] - a2 * b[1];
+    const kc_vl y = a2 * b[0] - a0 * b[2];
+    const kc_vl z = a0 * b[1] - a1 * b[0];
+    o[0] = x; o[1] = y; o[2] = z;
+}
+
+KC_LANE void ladd_cross_pl(double k, const double a[3], const lane3 b, lane3 o)
+{
+    const kc_vl a0 = vl_splat(a[0]), a1 = vl_splat(a[1]), a2 = vl_splat(a[2]);
+    const kc_vl x = a1 * b[2] - a2 * b[1];
+    const kc_vl y = a2 * b[0] - a0 * b[2];
+    const kc_vl z = a0 * b[1] - a1 * b[0];
+    const kc_vl kk = vl_splat(k);
+    o[0] += kk * x; o[1] += kk * y; o[2] += kk * z;
 }
 
 /* o += k (a x b), a one per lane, b a plain vector */
-static inline void ladd_cross_lp(double k, const lane3 a, const double b[3], lane3 o)
+KC_LANE void ladd_cross_lp(double k, const lane3 a, const double b[3], lane3 o)
 {
-    for (int l = 0; l < KC_JL; ++l) {
-        o[0][l] += k * (a[1][l] * b[2] - a[2][l] * b[1]);
-        o[1][l] += k * (a[2][l] * b[0] - a[0][l] * b[2]);
-        o[2][l] += k * (a[0][l] * b[1] - a[1][l] * b[0]);
-    }
+    const kc_vl b0 = vl_splat(b[0]), b1 = vl_splat(b[1]), b2 = vl_splat(b[2]);
+    const kc_vl x = a[1] * b2 - a[2] * b1;
+    const kc_vl y = a[2] * b0 - a[0] * b2;
+    const kc_vl z = a[0] * b1 - a[1] * b0;
+    const kc_vl kk = vl_splat(k);
+    o[0] += kk * x; o[1] += kk * y; o[2] += kk * z;
 }
 
 /* o += a x b, both one per lane */
-static inline void ladd_cross_ll(const lane3 a, const lane3 b, lane3 o)
+KC_LANE void ladd_cross_ll(const lane3 a, const lane3 b, lane3 o)
 {
-    for (int l = 0; l < KC_JL; ++l) {
-        o[0][l] += a[1][l] * b[2][l] - a[2][l] * b[1][l];
-        o[1][l] += a[2][l] * b[0][l] - a[0][l] * b[2][l];
-        o[2][l] += a[0][l] * b[1][l] - a[1][l] * b[0][l];
-    }
+    const kc_vl x = a[1] * b[2] - a[2] * b[1];
+    const kc_vl y = a[2] * b[0] - a[0] * b[2];
+    const kc_vl z = a[0] * b[1] - a[1] * b[0];
+    o[0] += x; o[1] += y; o[2] += z;
 }
 
 /* o = M b per lane (M row-major 3x3), or o += M b */
-static inline void lmv(const double M[9], const lane3 b, lane3 o, int add)
+KC_LANE void lmv(const double M[9], const lane3 b, lane3 o, int add)
 {
-    for (int l = 0; l < KC_JL; ++l) {
-        const double x = M[0] * b[0][l] + M[1] * b[1][l] + M[2] * b[2][l];
-        const double y = M[3] * b[0][l] + M[4] * b[1][l] + M[5] * b[2][l];
-        const double z = M[6] * b[0][l] + M[7] * b[1][l] + M[8] * b[2][l];
-        if (add) { o[0][l] += x; o[1][l] += y; o[2][l] += z; }
-        else { o[0][l] = x; o[1][l] = y; o[2][l] = z; }
-    }
+    const kc_vl x = vl_splat(M[0]) * b[0] + vl_splat(M[1]) * b[1] + vl_splat(M[2]) * b[2];
+    const kc_vl y = vl_splat(M[3]) * b[0] + vl_splat(M[4]) * b[1] + vl_splat(M[5]) * b[2];
+    const kc_vl z = vl_splat(M[6]) * b[0] + vl_splat(M[7]) * b[1] + vl_splat(M[8]) * b[2];
+    if (add) { o[0] += x; o[1] += y; o[2] += z; }
+    else { o[0] = x; o[1] = y; o[2] = z; }
 }
 
 /* o += k a per lane, a one per lane */
-static inline void ladd(double k, const lane3 a, lane3 o)
+KC_LANE void ladd(double k, const lane3 a, lane3 o)
 {
-    for (int r = 0; r < 3; ++r)
-        for (int l = 0; l < KC_JL; ++l) o[r][l] += k * a[r][l];
+    const kc_vl kk = vl_splat(k);
+    for (int r = 0; r < 3; ++r) o[r] += kk * a[r];
 }
 
 /* o[l] += v k[l]: a plain vector times a scalar per lane */
-static inline void ladd_scaled(const double v[3], const double k[KC_JL], lane3 o)
+KC_LANE void ladd_scaled(const double v[3], kc_vl k, lane3 o)
 {
-    for (int r = 0; r < 3; ++r)
-        for (int l = 0; l < KC_JL; ++l) o[r][l] += v[r] * k[l];
+    for (int r = 0; r < 3; ++r) o[r] += vl_splat(v[r]) * k;
 }
 
-/* o[l] = a . b[l] */
-static inline void ldot_pl(const double a[3], const lane3 b, double o[KC_JL])
+/* a . b[l] */
+KC_LANE kc_vl ldot_pl(const double a[3], const lane3 b)
 {
-    for (int l = 0; l < KC_JL; ++l) o[l] = a[0] * b[0][l] + a[1] * b[1][l] + a[2] * b[2][l];
+    return vl_splat(a[0]) * b[0] + vl_splat(a[1]) * b[1] + vl_splat(a[2]) * b[2];
 }
 
-/* o[l] += a[l] . b, a one per lane */
-static inline void ladd_dot_lp(const lane3 a, const double b[3], double o[KC_JL])
+/* a[l] . b, a one per lane */
+KC_LANE kc_vl ldot_lp(const lane3 a, const double b[3])
 {
-    for (int l = 0; l < KC_JL; ++l) o[l] += a[0][l] * b[0] + a[1][l] * b[1] + a[2][l] * b[2];
+    return a[0] * vl_splat(b[0]) + a[1] * vl_splat(b[1]) + a[2] * vl_splat(b[2]);
 }
 
-static inline void lload(const double *p, lane3 o)
+KC_LANE void lload(const double *p, lane3 o)
 {
     memcpy(o, p, sizeof(lane3));
 }
 
-static inline void lstore(const lane3 a, double *p)
+KC_LANE void lstore(const lane3 a, double *p)
 {
     memcpy(p, a, sizeof(lane3));
 }
@@ -261,7 +300,7 @@ inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws,
         const double *r_P = i > first ? KC_BODY(ws, i - 1) + KC_BODY_R_S : zero3;
         const double mi = MASS(i), thd = theta_dot[i], thdd = theta_ddot[i];
         double d[3], rho[3], s_thd[3], Iw[3], Ia[3], wr[3], wxd[3], wxrho[3];
-        double d_thd[KC_JL];
+        kc_vl d_thd;
         lane3 d_s, d_r_S, d_r_Sc, d_d, d_rho, d_omega_SB, d_alpha_SB, d_rp_S, d_rpp_S, d_rp_Sc, d_rpp_Sc;
         lane3 d_acc, d_alpha_SN, d_omega_SN, d_Iw, d_n, t1, t2;
         for (int l = 0; l < KC_JL; ++l) {
@@ -277,16 +316,15 @@ inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws,
         /* the geometry: d s_i = s_j x s_i, d r = s_j x (r - r_{S_j}) (zero at i = j for s_i, r_{S_i}) */
         if (rot) {
             for (int k = 0; k < 3; ++k)
-                for (int l = 0; l < KC_JL; ++l) { t1[k][l] = r_S[k] - pivot[k][l]; t2[k][l] = r_Sc[k] - pivot[k][l]; }
+                { t1[k] = vl_splat(r_S[k]) - pivot[k]; t2[k] = vl_splat(r_Sc[k]) - pivot[k]; }
             memset(d_s, 0, sizeof d_s); memset(d_r_S, 0, sizeof d_r_S); memset(d_r_Sc, 0, sizeof d_r_Sc);
             ladd_cross_lp(1.0, axis, s, d_s);
             ladd_cross_ll(axis, t1, d_r_S);
             ladd_cross_ll(axis, t2, d_r_Sc);
-            for (int k = 0; k < 3; ++k)
-                for (int l = 0; l < KC_JL; ++l) {
-                    d_d[k][l] = d_r_S[k][l] - d_r_P[k][l];
-                    d_rho[k][l] = d_r_Sc[k][l] - d_r_S[k][l];
-                }
+            for (int k = 0; k < 3; ++k) {
+                d_d[k] = d_r_S[k] - d_r_P[k];
+                d_rho[k] = d_r_Sc[k] - d_r_S[k];
+            }
         }
         /* Eq. 27: d omega_{S_i/B} = d omega_{P/B} + d s_i theta_dot_i + s_i d theta_dot_i */
         memcpy(d_omega_SB, d_omega_PB, sizeof d_omega_SB);
@@ -369,8 +407,7 @@ inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws,
         /* about B: d n_B = d n + d r_{Sc_i} x f + r_{Sc_i} x m d acc; d f = m d acc */
         if (rot) ladd_cross_lp(1.0, d_r_Sc, f, d_n);
         ladd_cross_pl(mi, r_Sc, d_acc, d_n);
-        for (int k = 0; k < 3; ++k)
-            for (int l = 0; l < KC_JL; ++l) d_acc[k][l] *= mi;
+        for (int k = 0; k < 3; ++k) d_acc[k] *= vl_splat(mi);
         if (rot) {
             lstore(d_s, jt + KC_JBODY_D_S);
             lstore(d_r_S, jt + KC_JBODY_D_R_S);
@@ -388,7 +425,8 @@ inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws,
     for (int k = end - 1; k >= first; --k) {
         const double *b = KC_BODY(ws, k), *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S;
         const double *jb = KC_JBODY(jws, k);
-        double *row = X + (size_t)(6 + k) * KC_JL, dtau[KC_JL], arm[3];
+        double *row = X + (size_t)(6 + k) * KC_JL, arm[3];
+        kc_vl dtau = {0};
         lane3 t;
         if (k >= j0) {
             lane3 d_s, d_r_S, dn, df;
@@ -396,32 +434,25 @@ inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws,
             lload(jb + KC_JBODY_D_F, df);
             ladd(1.0, dn, d_N);
             ladd(1.0, df, d_F);
-            memset(dtau, 0, sizeof dtau);
             memcpy(t, d_N, sizeof t);
             if (rot) {
                 lload(jb + KC_JBODY_D_S, d_s);
                 lload(jb + KC_JBODY_D_R_S, d_r_S);
                 cross3(r_S, jb + KC_JBODY_F_SUM, arm);
                 for (int q = 0; q < 3; ++q) arm[q] = jb[KC_JBODY_N_SUM + q] - arm[q];
-                ladd_dot_lp(d_s, arm, dtau);
+                dtau = ldot_lp(d_s, arm);
                 ladd_cross_lp(-1.0, d_r_S, jb + KC_JBODY_F_SUM, t);
             }
         } else {
-            memset(dtau, 0, sizeof dtau);
             memcpy(t, d_N, sizeof t);
         }
         ladd_cross_pl(-1.0, r_S, d_F, t);
-        {
-            double st[KC_JL];
-            ldot_pl(s, t, st);
-            for (int l = 0; l < KC_JL; ++l) row[l] -= dtau[l] + st[l];
-        }
+        vl_store(row, vl_load(row) - (dtau + ldot_pl(s, t)));
     }
-    for (int k = 0; k < 3; ++k)
-        for (int l = 0; l < KC_JL; ++l) {
-            X[k * KC_JL + l] -= d_F[k][l];
-            X[(3 + k) * KC_JL + l] -= d_N[k][l];
-        }
+    for (int k = 0; k < 3; ++k) {
+        vl_store(X + k * KC_JL, vl_load(X + k * KC_JL) - d_F[k]);
+        vl_store(X + (3 + k) * KC_JL, vl_load(X + (3 + k) * KC_JL) - d_N[k]);
+    }
 }
 
 /* The tangent pass specialized for the kinds of direction a block holds (angles: the bodies
@@ -466,11 +497,10 @@ static void hub_tangent(const kc_model *m, const double *ws, const kc_seeds *sd,
     ladd_cross_lp(1.0, sd->domega, Iw, d_n);
     ladd_cross_pl(1.0, w, Idw, d_n);
     ladd_cross_pl(1.0, c, d_f, d_n);
-    for (int k = 0; k < 3; ++k)
-        for (int l = 0; l < KC_JL; ++l) {
-            X[k * KC_JL + l] -= d_f[k][l];
-            X[(3 + k) * KC_JL + l] -= d_n[k][l];
-        }
+    for (int k = 0; k < 3; ++k) {
+        vl_store(X + k * KC_JL, vl_load(X + k * KC_JL) - d_f[k]);
+        vl_store(X + (3 + k) * KC_JL, vl_load(X + (3 + k) * KC_JL) - d_n[k]);
+    }
 }
 
 /* ==== M^-1 on KC_JL columns: the articulated-body sweeps of the recursive solve (Eqs. 11-15) ==== */
@@ -487,13 +517,11 @@ static void solve_columns(const kc_model *m, const double *ws, double *jws, doub
         lane3 n = {0}, f = {0};
         for (int i = CHAIN_OFFSET(c + 1) - 1; i >= first; --i) {
             const double *b = KC_BODY(ws, i), *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *U = b + KC_BODY_ART_U;
-            double *e = KC_JBODY(jws, i) + KC_JBODY_E, *row = X + (size_t)(6 + i) * KC_JL, sn[KC_JL], r[3];
-            ldot_pl(s, n, sn);
-            for (int l = 0; l < KC_JL; ++l) e[l] = row[l] - sn[l];     /* e_i = u_i - s_i . n */
+            double *row = X + (size_t)(6 + i) * KC_JL, r[3];
+            const kc_vl e = vl_load(row) - ldot_pl(s, n);          /* e_i = u_i - s_i . n */
+            vl_store(KC_JBODY(jws, i) + KC_JBODY_E, e);
             if (!LOCKED(i)) {
-                const double Dinv = b[KC_BODY_ART_DINV];
-                double eD[KC_JL];
-                for (int l = 0; l < KC_JL; ++l) eD[l] = e[l] * Dinv;
+                const kc_vl eD = e * vl_splat(b[KC_BODY_ART_DINV]);
                 ladd_scaled(U, eD, n);
                 ladd_scaled(U + 3, eD, f);
             }
@@ -510,41 +538,35 @@ static void solve_columns(const kc_model *m, const double *ws, double *jws, doub
     }
     /* Eqs. 14, 15: [rddot_B; omegadot_B] = H^-1 [v_Trans; v_Rot], v = q_hub - chain biases */
     {
-        double v[6][KC_JL], acc[6][KC_JL];
-        for (int k = 0; k < 3; ++k)
-            for (int l = 0; l < KC_JL; ++l) {
-                v[k][l] = X[k * KC_JL + l] - f0[k][l];
-                v[3 + k][l] = X[(3 + k) * KC_JL + l] - n0[k][l];
-            }
-        for (int r = 0; r < 6; ++r) {
-            for (int l = 0; l < KC_JL; ++l) acc[r][l] = 0.0;
-            for (int k = 0; k < 6; ++k)
-                for (int l = 0; l < KC_JL; ++l) acc[r][l] += Hinv[6 * r + k] * v[k][l];
+        kc_vl v[6];
+        for (int k = 0; k < 3; ++k) {
+            v[k] = vl_load(X + k * KC_JL) - f0[k];
+            v[3 + k] = vl_load(X + (3 + k) * KC_JL) - n0[k];
         }
-        memcpy(X, acc, sizeof acc);
+        for (int r = 0; r < 6; ++r) {
+            kc_vl acc = vl_splat(Hinv[6 * r]) * v[0];
+            for (int k = 1; k < 6; ++k) acc += vl_splat(Hinv[6 * r + k]) * v[k];
+            vl_store(X + r * KC_JL, acc);
+        }
     }
     /* Eq. 11 by the outward sweep */
     for (int c = 0; c < N_CHAINS; ++c) {
         lane3 al, a;
         double r_P[3] = {0.0, 0.0, 0.0};
-        for (int k = 0; k < 3; ++k)
-            for (int l = 0; l < KC_JL; ++l) { a[k][l] = X[k * KC_JL + l]; al[k][l] = X[(3 + k) * KC_JL + l]; }
+        for (int k = 0; k < 3; ++k) { a[k] = vl_load(X + k * KC_JL); al[k] = vl_load(X + (3 + k) * KC_JL); }
         for (int i = CHAIN_OFFSET(c); i < CHAIN_OFFSET(c + 1); ++i) {
             const double *b = KC_BODY(ws, i), *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *U = b + KC_BODY_ART_U;
-            const double *e = KC_JBODY(jws, i) + KC_JBODY_E;
             double *row = X + (size_t)(6 + i) * KC_JL, r[3];
             for (int k = 0; k < 3; ++k) { r[k] = r_S[k] - r_P[k]; r_P[k] = r_S[k]; }
             ladd_cross_lp(1.0, al, r, a);       /* a_{S_i} = a_{S_{i-1}} + alpha x r_{S_i/S_{i-1}} */
             if (LOCKED(i)) {
-                for (int l = 0; l < KC_JL; ++l) row[l] = 0.0;
+                memset(row, 0, KC_JL * sizeof(double));
                 continue;
             }
             {
-                const double Dinv = b[KC_BODY_ART_DINV];
-                double ua[KC_JL], thdd[KC_JL];
-                ldot_pl(U, al, ua);
-                ladd_dot_lp(a, U + 3, ua);
-                for (int l = 0; l < KC_JL; ++l) { thdd[l] = (e[l] - ua[l]) * Dinv; row[l] = thdd[l]; }
+                const kc_vl e = vl_load(KC_JBODY(jws, i) + KC_JBODY_E);
+                const kc_vl thdd = (e - (ldot_pl(U, al) + ldot_lp(a, U + 3))) * vl_splat(b[KC_BODY_ART_DINV]);
+                vl_store(row, thdd);
                 ladd_scaled(s, thdd, al);
             }
         }

@@ -70,7 +70,8 @@ def block_size(slots) -> int:
 
 
 JACOBIAN_LANES = 8
-"""Directions the Jacobian propagates at once: one AVX-512 register of doubles, two of AVX2."""
+"""The most directions the Jacobian propagates at once (the room its tangent slots have): one
+AVX-512 register of doubles; the kernel takes one register's worth, 8, 4 (AVX) or 2."""
 
 JBODY_SLOTS = (
     # the inverse dynamics at the solved accelerations
