@@ -18,6 +18,7 @@ from kanechain.analysis.verify import drifts
 from kanechain.cli import main
 from kanechain.derivation.model import Actuator, Chain, Model
 from kanechain.scenario import HubState, PointB, Scenario, Simulation
+from kanechain.scenario.body_loads import BodyLoad
 from kanechain.scenario.controller import mrp_subtract
 from kanechain.scenario.inputs import Inputs, Linear, LockEvent
 from kanechain.scenario.loader import from_dict
@@ -167,6 +168,27 @@ def test_profiles_limits_and_friction_as_the_explicit_loops():
     b = run(implicit(sc, 1e-11, dt=0.01, integrator="dopri5"))
     assert np.abs(states(a)[:, 3:] - states(b)[:, 3:]).max() < 1e-8
     np.testing.assert_array_equal(a.u_command, b.u_command)
+
+
+def test_loads_on_bodies():
+    """A force at a body's point and a torque (body frame and N), one on a locked hinge's body, a
+    profiled one on the hub: radau5 (its exact Jacobian carries the loads) meets dopri5 at the same
+    tight tolerance."""
+    sc = with_locked_and_massless(random_scenario(48, (3, 2), gravity=True, duration=1.0, dt=1e-3,
+                                                  output_dt=0.25, inputs=True))
+    names = sc.model.dof_names
+    sc = dataclasses.replace(sc, body_loads=(
+        BodyLoad("tip", names[2], [0.3, -0.2, 0.5], [2.0, -1.0, 3.0], [0.4, 0.1, -0.6], F_frame="S", L_frame="N"),
+        BodyLoad("locked", names[1], [0.1, 0.4, 0.0], [-1.5, 0.5, 1.0], [0.2, -0.3, 0.1], F_frame="N"),
+        BodyLoad("other", names[4], [0.0, 0.2, -0.3], [1.0, 2.0, -1.0], [0.0, 0.5, 0.2], L_frame="N"),
+        BodyLoad("hub", "hub", [0.5, 0.0, 0.2], [0.5, 1.0, 0.0], F_frame="N",
+                 profile=Linear([0.0, 0.4, 1.0], [[0.0] * 6, [1.0, 0.0, -1.0, 0.2, 0.0, 0.1], [0.0] * 6]))))
+    a = run(implicit(sc, 1e-11, dt=0.01))
+    b = run(implicit(sc, 1e-11, dt=0.01, integrator="dopri5"))
+    np.testing.assert_array_equal(a.t, b.t)
+    assert np.abs(states(a)[:, 3:] - states(b)[:, 3:]).max() < 1e-8
+    unloaded = run(implicit(dataclasses.replace(sc, body_loads=()), 1e-11, dt=0.01, integrator="dopri5"))
+    assert np.abs(states(a)[-1, 3:] - states(unloaded)[-1, 3:]).max() > 1e-4   # the loads matter
 
 
 def test_lock_events_and_flight_software():

@@ -243,16 +243,12 @@ def test_no_equilibrium_is_one_line(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_a_load_on_a_body_is_differentiated_or_refused():
+def test_a_load_on_a_body_is_differentiated():
     """The thruster at the arm's tip turns with the link: at t = 130 s (firing),
-    A must carry its dependence on the state (8th-order central differences of
-    the loop's own derivative, 1e-7 of A's scale), or linearize must refuse."""
+    A carries its dependence on the state (8th-order central differences of
+    the loop's own derivative, 1e-7 of A's scale)."""
     s = kc.load(ROOT / "scenarios" / "arm_thruster.toml")
-    try:
-        lin = linear.linearize(s, at=130.0)
-    except ModelError as err:
-        assert str(err).startswith("load.thruster: linearize does not differentiate loads on bodies")
-        return
+    lin = linear.linearize(s, at=130.0)
     sm, x = linear.operating_point(s, 130.0)
     f = lambda y: sm.derivative(130.0, y)  # noqa: E731
     coef = np.array([1 / 280, -4 / 105, 1 / 5, -4 / 5, 0, 4 / 5, -1 / 5, 4 / 105, -1 / 280])

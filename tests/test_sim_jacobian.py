@@ -18,6 +18,7 @@ from kanechain.analysis.jacobian import jacobian
 from kanechain.derivation.model import Actuator, Chain, Model
 from kanechain.scenario import Gravity
 from kanechain.scenario.body_loads import BodyLoad
+from kanechain.scenario.inputs import Linear
 from kanechain.simulation.integrate import build, initial_state
 from .support.differences import central_jacobian
 from .test_runtime_loop import everything_on
@@ -133,12 +134,57 @@ def test_friction_ramp_and_stribeck():
     check(sc, 0.0, x0, prepare=near_rest_first)
 
 
-def test_loads_on_bodies_are_refused():
-    """loads on bodies are not differentiated yet: the Jacobian says so rather than leave them out"""
-    sc = everything_on(4, (2,), False)
-    sc = replace(sc, body_loads=(BodyLoad("push", sc.model.dof_names[1], np.ones(3), np.ones(3), np.ones(3)),))
-    sm = build(sc, watch=False)
+def with_body_loads(sc, seed, scale=30.0):
+    """Loads on bodies of every kind, of the size of the other forces: on the last body of the
+    first chain (force in its frame at a point off its axis, torque in N), on its second body
+    (massless after locked_and_massless; force in N, torque in its frame, and a profile on top),
+    on its third (locked there), on the second body of the second chain, and on the hub (force in
+    N at a point off B, torque in B)."""
+    rng = np.random.default_rng(seed + 2000)
+    names, n0 = sc.model.dof_names, len(sc.model.chains[0].bodies)
+    v = lambda: rng.uniform(-scale, scale, 3)  # noqa: E731
+    p = lambda: rng.uniform(-1.5, 1.5, 3)  # noqa: E731
+    profile = Linear([0.0, 0.02, 0.05], rng.uniform(-scale, scale, (3, 6)))
+    return replace(sc, body_loads=(
+        BodyLoad("tip", names[n0 - 1], p(), v(), v(), F_frame="S", L_frame="N"),
+        BodyLoad("second", names[1], p(), v(), v(), F_frame="N", L_frame="S", profile=profile),
+        BodyLoad("third", names[2], p(), v(), v(), F_frame="S", L_frame="S"),
+        BodyLoad("other_chain", names[n0 + 1], p(), v(), v(), F_frame="S", L_frame="N"),
+        BodyLoad("hub_thruster", "hub", p(), v(), v(), F_frame="N", L_frame="S")))
+
+
+def test_loads_on_bodies():
+    """forces at body points and torques, in the bodies' frames and in N, on several chains, on a
+    massless and on a locked body and on the hub, at random general states (all rates nonzero):
+    against the differences; and their share of A is far above the tolerance, so leaving any of
+    them out fails"""
+    base = locked_and_massless(everything_on(8, (4, 3), True))
+    sc = with_body_loads(base, 8)
+    jac = check(sc, 0.031)
+    n = sc.model.n_total
+    sm = build(base, watch=False)
     x0 = initial_state(sc, sm.mass_props)
     sm.start(x0)
-    with pytest.raises(RuntimeError, match="loads on bodies"):
-        sm.jacobian(0.0, x0)
+    A0 = jacobian(base, 0.031, x0, simulator=sm).A
+    h = 1e-4 * np.maximum(1.0, np.abs(x0))
+    b = blocks(n)
+    for k, ld in enumerate(sc.body_loads):
+        only = jacobian(replace(base, body_loads=(ld,)), 0.031, x0).A - A0
+        share = np.abs(only[b["theta_dot"]] * h).max() / np.abs(jac.A[b["theta_dot"]] * h).max()
+        assert share > 1e3 * TOL, f"load {ld.name}: its share of d theta_ddot / d x is only {share:.2g}"
+
+
+def test_loads_on_bodies_at_random_states():
+    """the same loads on other random general models and states, an orbit's gravity gradient on"""
+    for seed, sizes in ((9, (3, 2)), (10, (5, 2, 3))):
+        sc = with_body_loads(everything_on(seed, sizes, True), seed)
+        sc = replace(sc, gravity=Gravity(sc.gravity.mu, gradient=True))
+        rng = np.random.default_rng(seed)
+        sm = build(sc, watch=False)
+        x = np.array(initial_state(sc, sm.mass_props))
+        n = sc.model.n_total
+        x[6:9] = rng.uniform(-0.6, 0.6, 3)                  # a general attitude
+        x[9:12] = rng.normal(scale=0.2, size=3)
+        x[12:12 + n] = rng.uniform(-1.0, 1.0, n)
+        x[12 + n:] = rng.normal(scale=0.5, size=n)
+        check(sc, 0.04, x)

@@ -163,10 +163,6 @@ def linearize(scenario: Scenario, at=0.0, inputs=("*",), outputs=None) -> Linear
     at rest when ``at`` is "equilibrium" (``equilibrium``); ``inputs`` and
     ``outputs`` are names or patterns (docs/linearize.md), the outputs by
     default the whole state."""
-    if scenario.body_loads:      # kc_sim_jacobian refuses them rather than leave them out
-        raise ModelError(f"load.{scenario.body_loads[0].name}",
-                         "linearize does not differentiate loads on bodies ([[load]]) yet; "
-                         "remove them, or give the load at the hub ([loads] L_B, F_N)")
     sm, x = equilibrium(scenario) if at == EQUILIBRIUM else operating_point(scenario, float(at))
     at = 0.0 if at == EQUILIBRIUM else float(at)
     jac = jacobian(scenario, at, x, simulator=sm)

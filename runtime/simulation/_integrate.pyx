@@ -119,7 +119,7 @@ cdef extern from "integrator.h" nogil:
     int KC_RK4, KC_DOPRI5, KC_RADAU5
     int KC_AUX_R_CN, KC_AUX_V_CN, KC_AUX_E_ORB, KC_AUX_H_ORB, KC_AUX_E_ROT, KC_AUX_H_ROT
     int KC_AUX_L_CTRL, KC_AUX_SIGMA_BR, KC_AUX_M_SC, KC_AUX_L_EXT, KC_AUX_F_EXT, KC_AUX_V_GG, KC_AUX_N
-    int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP, KC_ERR_DRIFT, KC_ERR_JACOBIAN
+    int KC_DONE, KC_MORE, KC_PAUSED, KC_ERR_FACTOR, KC_ERR_NONFINITE, KC_ERR_STEP, KC_ERR_DRIFT
     int KC_ERR_SINGULAR
     int KC_WATCH_E_ORB, KC_WATCH_H_ORB, KC_WATCH_E_ROT, KC_WATCH_H_ROT, KC_LOAD_ROW
     int kc_sim_nx(const kc_sim *s)
@@ -164,7 +164,6 @@ ERRORS = {
     KC_ERR_NONFINITE: "the state became NaN or infinite (step too large for this model?)",
     KC_ERR_STEP: "the adaptive step size fell below round-off",
     KC_ERR_DRIFT: "a conserved quantity moved more than the divergence bound per step",
-    KC_ERR_JACOBIAN: "the Jacobian of loads on bodies ([[load]]) is not implemented",
     KC_ERR_SINGULAR: "the implicit integrator's Newton matrix stayed singular while its step was halved",
 }
 

@@ -303,6 +303,24 @@ static const double *body_dcm(const kc_sim *s, int j) {
     return j < 0 ? I3 : s->dcm_BS + 9 * (size_t)j;
 }
 
+/* Load k's force and torque at t in its own components (S_j or N, as it says): the constant +
+ * profile + command */
+static void load_components(const kc_sim *s, int k, double t, double F[3], double T[3]) {
+    const kc_body_load *ld = &s->in.loads[k];
+    for (int i = 0; i < 3; ++i) {
+        F[i] = ld->F[i] + ld->F_cmd[i];
+        T[i] = ld->T[i] + ld->T_cmd[i];
+    }
+    if (s->in.has_load_profile)
+        for (int i = 0; i < 3; ++i) {
+            double p, dp;
+            kc_piecewise_eval(&s->in.load_profile, 6 * k + i, t, &p, &dp);
+            F[i] += p;
+            kc_piecewise_eval(&s->in.load_profile, 6 * k + 3 + i, t, &p, &dp);
+            T[i] += p;
+        }
+}
+
 /* Load k at t in B components: the force F_B at P, the torque T_B and the
  * point r_P = r_{P/B} = r_{S_j} + [B S_j] r_{P/S_j}; with row (N components,
  * as recorded) its F and T instead of the constant + profile + command. */
@@ -321,18 +339,7 @@ static void load_vectors(const kc_sim *s, int k, double t, const double BN[9], c
         return;
     }
     double F[3], T[3];
-    for (int i = 0; i < 3; ++i) {
-        F[i] = ld->F[i] + ld->F_cmd[i];
-        T[i] = ld->T[i] + ld->T_cmd[i];
-    }
-    if (s->in.has_load_profile)
-        for (int i = 0; i < 3; ++i) {
-            double p, dp;
-            kc_piecewise_eval(&s->in.load_profile, 6 * k + i, t, &p, &dp);
-            F[i] += p;
-            kc_piecewise_eval(&s->in.load_profile, 6 * k + 3 + i, t, &p, &dp);
-            T[i] += p;
-        }
+    load_components(s, k, t, F, T);
     mat_vec(ld->F_in_N ? BN : BS, F, F_B);
     mat_vec(ld->T_in_N ? BN : BS, T, T_B);
 }
@@ -1432,6 +1439,79 @@ static void gravity_gradient_tangent(const kc_sim *s, const double r_B[3], const
     }
 }
 
+/* The tangent of body_loads' F_B, L_B and hinge torques (after kinematics and body_frames; the
+ * loads as constant + profile + command, which depend on t only) along sigma_ksig (ksig 0..2:
+ * components in N turn with the hub, d([BN] v) / d sigma) or, when jrot >= 0, along theta_jrot:
+ * bodies jrot.. of its chain turn about s_jrot through S_jrot, so a point p of theirs moves by
+ * s_jrot x (p - r_{S_jrot}) and a vector fixed in them (a body's axis, components in its frame) by
+ * s_jrot x v; components in N do not turn.  A load changes the hinge torques on its body's path
+ * (u_i = s_i . ((r_P - r_{S_i}) x F + T), i <= its body), the hub's force and its moment about B. */
+static void body_loads_tangent(const kc_sim *s, double t, const double sigma[3], const double BN[9], int ksig,
+                               int jrot, double dF_B[3], double dL_B[3], double *du) {
+    const kc_model *m = s->model;
+    const kc_layout *w = &s->layout;
+    const double *bj = jrot >= 0 ? s->ws + w->hub + (size_t)jrot * w->body : NULL;
+    const double *ax = bj ? bj + w->s : NULL, *piv = bj ? bj + w->r_s : NULL;
+    for (int i = 0; i < 3; ++i) dF_B[i] = dL_B[i] = 0.0;
+    for (int i = 0; i < m->n_total; ++i) du[i] = 0.0;
+    for (int k = 0; k < s->in.n_loads; ++k) {
+        const kc_body_load *ld = &s->in.loads[k];
+        const int j = ld->body;
+        int first = 0;
+        if (j >= 0) {
+            int c = 0;
+            while (m->chain_offset[c + 1] <= j) ++c;
+            first = m->chain_offset[c];
+        }
+        if (ax && (j < jrot || jrot < first)) continue;   /* body jrot is not on the load's path */
+        double F[3], T[3], r_P[3], dF[3] = {0.0, 0.0, 0.0}, dT[3] = {0.0, 0.0, 0.0}, dr_P[3] = {0.0, 0.0, 0.0};
+        double t1[3], t2[3];
+        load_vectors(s, k, t, BN, NULL, F, T, r_P);
+        if (ax) {
+            for (int i = 0; i < 3; ++i) t1[i] = r_P[i] - piv[i];
+            cross3(ax, t1, dr_P);
+            if (!ld->F_in_N) cross3(ax, F, dF);
+            if (!ld->T_in_N) cross3(ax, T, dT);
+        } else if (ld->F_in_N || ld->T_in_N) {
+            double Fc[3], Tc[3], J[9];
+            load_components(s, k, t, Fc, Tc);
+            if (ld->F_in_N) {
+                dcm_vec_jacobian(sigma, Fc, 0, J);
+                for (int i = 0; i < 3; ++i) dF[i] = J[3 * i + ksig];
+            }
+            if (ld->T_in_N) {
+                dcm_vec_jacobian(sigma, Tc, 0, J);
+                for (int i = 0; i < 3; ++i) dT[i] = J[3 * i + ksig];
+            }
+        } else {
+            continue;
+        }
+        /* the hub: F, and r_P x F + T about B */
+        cross3(dr_P, F, t1);
+        cross3(r_P, dF, t2);
+        for (int i = 0; i < 3; ++i) {
+            dF_B[i] += dF[i];
+            dL_B[i] += t1[i] + t2[i] + dT[i];
+        }
+        for (int i = first; i <= j; ++i) {
+            if (m->locked && m->locked[i]) continue;
+            const double *b = s->ws + w->hub + (size_t)i * w->body, *s_hat = b + w->s, *r_S = b + w->r_s;
+            double d[3], dd[3], ds[3] = {0.0, 0.0, 0.0}, dr_S[3] = {0.0, 0.0, 0.0}, arm[3], darm[3];
+            if (ax && i > jrot) {     /* hinge i turns with the bodies (at i = jrot it is the axis) */
+                for (int q = 0; q < 3; ++q) t1[q] = r_S[q] - piv[q];
+                cross3(ax, t1, dr_S);
+                cross3(ax, s_hat, ds);
+            }
+            for (int q = 0; q < 3; ++q) { d[q] = r_P[q] - r_S[q]; dd[q] = dr_P[q] - dr_S[q]; }
+            cross3(d, F, arm);
+            cross3(dd, F, darm);
+            cross3(d, dF, t2);
+            for (int q = 0; q < 3; ++q) { arm[q] += T[q]; darm[q] += t2[q] + dT[q]; }
+            du[i] += dot3(ds, arm) + dot3(s_hat, darm);
+        }
+    }
+}
+
 size_t kc_sim_jacobian_doubles(const kc_sim *s) {
     const size_t n = (size_t)s->model->n_total;
     return s->api->jacobian_workspace_doubles(s->model) + (6 + n) * (9 + 3 * n) + 3 * (6 + n);
@@ -1482,7 +1562,6 @@ int kc_sim_jacobian(kc_sim *s, double t, const double *x, double *A, double *B) 
     double L_in[3], F_N[3], BN[9], F_B[3], L_B[3], g_N[3], rddot_B[3], acc[3], Jd[9];
     const double zero3[3] = {0.0, 0.0, 0.0};
     if (!jws) return KC_ERR_FACTOR;
-    if (s->in.n_loads) return KC_ERR_JACOBIAN;   /* loads on bodies: not differentiated yet */
 
     /* the stage's inputs as derivative() takes them, the Stribeck flags read, not changed */
     stage_motor_torques(s, t, s->u_stage);
@@ -1605,6 +1684,15 @@ int kc_sim_jacobian(kc_sim *s, double t, const double *x, double *A, double *B) 
             }
         }
     }
+    /* loads on bodies: through the hub's attitude (components in N) and the angles of the
+     * hinges on their bodies' paths */
+    if (s->in.n_loads)
+        for (int dir = 0; dir < 3 + n; ++dir) {
+            double dF[3], dL[3];
+            body_loads_tangent(s, t, sigma, BN, dir < 3 ? dir : -1, dir < 3 ? -1 : dir - 3, dF, dL, du);
+            load_column(Jk, n, dF, dL, du, da);
+            add_acceleration_column(BN, n, da, 1, A, nx, dir < 3 ? X_SIGMA + dir : X_THETA + dir - 3);
+        }
     if (B) {
         /* inputs: L_B (B components), F_N (N components, F_B = [BN] F_N), each hinge's applied motor torque */
         for (int k = 0; k < 3; ++k) {

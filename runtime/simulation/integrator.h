@@ -33,7 +33,6 @@
 #define KC_ERR_STEP (-3)      /* dopri5: the step size fell below round-off */
 #define KC_PAUSED 2           /* reached the pause (flight software, events) */
 #define KC_ERR_DRIFT (-4)     /* a watched conserved quantity moved more than drift_bound per step */
-#define KC_ERR_JACOBIAN (-5)  /* kc_sim_jacobian: loads on bodies are not differentiated */
 #define KC_ERR_SINGULAR (-6)  /* radau5: the Newton matrix stayed singular as the step was halved */
 
 /* bits of kc_sim.watch: the conserved quantities of this motion */
@@ -240,9 +239,9 @@ int kc_sim_derivative(kc_sim *s, double t, const double *x, double *xdot);
  * is a constant (slope 0), in the ramp and on the Stribeck branch its slope at this stage's flag
  * (kc_friction_slope; the flags are read, not changed); the shadow-set switches of sigma_BR;
  * locked hinges as they are locked now (their theta_ddot rows zero; a lock event is not
- * differentiated).  Loads on bodies (kc_inputs.loads) are not differentiated yet: with any, it
- * returns KC_ERR_JACOBIAN and writes nothing.  Needs jac_scratch.  Returns 0, KC_ERR_FACTOR or
- * KC_ERR_JACOBIAN. */
+ * differentiated).  Loads on bodies (kc_inputs.loads) through the hub's attitude (components in
+ * N) and the bodies' frames and points (the angles of the hinges on their paths); their values
+ * are functions of t.  Needs jac_scratch.  Returns 0 or KC_ERR_FACTOR. */
 int kc_sim_jacobian(kc_sim *s, double t, const double *x, double *A, double *B);
 size_t kc_sim_jacobian_doubles(const kc_sim *s);
 /* the recorded quantities at (t, x) */
