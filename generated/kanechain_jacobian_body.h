@@ -299,7 +299,7 @@ inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws,
         const double *omega_PB = jp ? jp + KC_JBODY_OMEGA_SB : zero3, *alpha_PB = jp ? jp + KC_JBODY_ALPHA_SB : zero3;
         const double *r_P = i > first ? KC_BODY(ws, i - 1) + KC_BODY_R_S : zero3;
         const double mi = MASS(i), thd = theta_dot[i], thdd = theta_ddot[i];
-        double d[3], rho[3], s_thd[3], Iw[3], Ia[3], wr[3], wxd[3], wxrho[3];
+        double d[3], rho[3], s_thd[3], Iw[3], e[3], wr[3], wxd[3], wxrho[3];
         kc_vl d_thd;
         lane3 d_s, d_r_S, d_r_Sc, d_d, d_rho, d_omega_SB, d_alpha_SB, d_rp_S, d_rpp_S, d_rp_Sc, d_rpp_Sc;
         lane3 d_acc, d_alpha_SN, d_omega_SN, d_Iw, d_n, t1, t2;
@@ -383,25 +383,20 @@ inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws,
         ladd_cross_pl(1.0, w, d_omega_SB, d_alpha_SN);
         memcpy(d_omega_SN, d_omega_SB, sizeof d_omega_SN);
         if (omg) ladd(1.0, sd->domega, d_omega_SN);
-        /* the moment about Sc_i, [I] alpha + omega x [I] omega, with d[I] v = s_j x ([I] v) - [I] (s_j x v) */
+        /* the moment about Sc_i, e = [I] alpha + omega x [I] omega.  Along theta_j, [I], alpha
+         * and omega all turned by s_j x (d[I] = [s_j~][I] - [I][s_j~]) would turn e the same way,
+         * so d e = s_j x e + [I] da + dw x [I] omega + omega x [I] dw with only what is left over,
+         * dw = d omega - s_j x omega and da = d alpha - s_j x alpha */
         mv3(I, omega_SN, Iw);
-        mv3(I, alpha_SN, Ia);
+        mv3(I, alpha_SN, e);
+        add_cross3(1.0, omega_SN, Iw, e);
+        if (rot) {
+            ladd_cross_lp(-1.0, axis, omega_SN, d_omega_SN);
+            ladd_cross_lp(-1.0, axis, alpha_SN, d_alpha_SN);
+        }
         lmv(I, d_omega_SN, d_Iw, 0);
-        if (rot) {
-            memset(t1, 0, sizeof t1);
-            ladd_cross_lp(1.0, axis, omega_SN, t1);
-            lmv(I, t1, t2, 0);
-            ladd(-1.0, t2, d_Iw);
-            ladd_cross_lp(1.0, axis, Iw, d_Iw);         /* d ([I] omega_{S_i/N}) */
-        }
         lmv(I, d_alpha_SN, d_n, 0);
-        if (rot) {
-            memset(t1, 0, sizeof t1);
-            ladd_cross_lp(1.0, axis, alpha_SN, t1);
-            lmv(I, t1, t2, 0);
-            ladd(-1.0, t2, d_n);
-            ladd_cross_lp(1.0, axis, Ia, d_n);
-        }
+        if (rot) ladd_cross_lp(1.0, axis, e, d_n);
         ladd_cross_lp(1.0, d_omega_SN, Iw, d_n);
         ladd_cross_pl(1.0, omega_SN, d_Iw, d_n);
         /* about B: d n_B = d n + d r_{Sc_i} x f + r_{Sc_i} x m d acc; d f = m d acc */
@@ -507,8 +502,9 @@ static void hub_tangent(const kc_model *m, const double *ws, const kc_seeds *sd,
 
 /* X (rows F_B, L_B, u; KC_JL columns) <- M^-1 X (rows rddot_B, omegadot_B, theta_ddot), with the
  * factors U_i, 1/D_i of chain_articulated and the hub's inverse 6x6 (no velocity terms: those
- * are in the right-hand side) */
-static void solve_columns(const kc_model *m, const double *ws, double *jws, double *X)
+ * are in the right-hand side).  The rows u_i of bodies i > hi are zero (unit columns of M^-1),
+ * so is all the inward sweep carries from them. */
+static void solve_columns(const kc_model *m, const double *ws, double *jws, double *X, int hi)
 {
     const double *Hinv = KC_JHUB_INV(jws);
     lane3 n0 = {0}, f0 = {0};
@@ -518,6 +514,10 @@ static void solve_columns(const kc_model *m, const double *ws, double *jws, doub
         for (int i = CHAIN_OFFSET(c + 1) - 1; i >= first; --i) {
             const double *b = KC_BODY(ws, i), *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *U = b + KC_BODY_ART_U;
             double *row = X + (size_t)(6 + i) * KC_JL, r[3];
+            if (i > hi) {
+                memset(KC_JBODY(jws, i) + KC_JBODY_E, 0, KC_JL * sizeof(double));
+                continue;
+            }
             const kc_vl e = vl_load(row) - ldot_pl(s, n);          /* e_i = u_i - s_i . n */
             vl_store(KC_JBODY(jws, i) + KC_JBODY_E, e);
             if (!LOCKED(i)) {
@@ -629,13 +629,14 @@ static int jacobian(const kc_model *m, double *ws, double *jws, const double ome
     double *X = KC_JCOLS(jws);
     for (int col0 = 0; col0 < ncol; col0 += KC_JL) {
         kc_seeds sd;
-        int kinds = 0;
+        int kinds = 0, hi = -1;   /* the last body whose row of X is seeded (M^-1's columns) */
         memset(&sd, 0, sizeof sd);
         memset(X, 0, (size_t)(6 + n) * KC_JL * sizeof(double));
         for (int l = 0; l < KC_JL; ++l) {
             sd.rot[l] = sd.rate[l] = -1;
             if (col0 + l < ncol) seed_lane(m, &sd, X, l, col0 + l);
             kinds |= (sd.rot[l] >= 0) << 2 | (sd.rate[l] >= 0) << 1;
+            if (col0 + l >= 9 + 2 * n && col0 + l < ncol) hi = col0 + l - (9 + 2 * n);
         }
         kinds |= sd.any_omega;
         /* d a/d x = -M^-1 d ID/d x: the tangents of ID, negated, into X */
@@ -646,7 +647,7 @@ static int jacobian(const kc_model *m, double *ws, double *jws, const double ome
                 if (j0 < CHAIN_OFFSET(c + 1)) tangent_variants[kinds](m, ws, jws, c, j0, &sd, theta_dot, theta_ddot, X);
             }
         }
-        solve_columns(m, ws, jws, X);
+        solve_columns(m, ws, jws, X, kinds ? n - 1 : hi);
         for (int r = 0; r < 6 + n; ++r)
             for (int l = 0; l < KC_JL && col0 + l < ncol; ++l)
                 J[(size_t)r * ncol + col0 + l] = X[(size_t)r * KC_JL + l];
