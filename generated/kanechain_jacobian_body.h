@@ -15,9 +15,11 @@
  * omega_BN_B every body but no frame; theta_dot_j and theta_j the bodies from j on of j's chain,
  * theta_j by rotating them about s_j through S_j; the inputs no kinematics at all.  A block of
  * directions starts at the first body it touches and goes through the terms of the kinds it holds
- * only (the tangent pass is compiled once per combination of kinds).  M^-1 is
- * applied with the articulated-body factors the kernel's recursive solve leaves in the
- * workspace (U_i, 1/D_i, the hub's 6x6): one inward and one outward sweep per KC_JL columns.
+ * only (the tangent pass is compiled once per combination of kinds); a block of angles only takes
+ * closed forms instead (rotation_tangent_chain: a turn of the bodies from j on, rigid in the
+ * parent's frame).  M^-1 is applied with the articulated-body factors the kernel's recursive
+ * solve leaves in the workspace (U_i, 1/D_i, the hub's 6x6): one inward and one outward sweep
+ * per KC_JB blocks of KC_JL columns.
  * Locked hinges: theta_ddot_i = 0 is fixed, their rows of ID are not equations (the reduced
  * system), so their rows of the Jacobian are zero.
  *
@@ -51,12 +53,20 @@
 #define KC_JBODY_N_B 18  /* 3: inertia moment about B of body i */
 #define KC_JBODY_F_SUM 21  /* 3: sum of F over bodies i..N of the chain */
 #define KC_JBODY_N_SUM 24  /* 3: sum of N_B over bodies i..N of the chain */
-#define KC_JBODY_D_S 27  /* 24: tangent of s_hat_i */
-#define KC_JBODY_D_R_S 51  /* 24: tangent of r_{S_i/B} */
-#define KC_JBODY_D_N_B 75  /* 24: tangent of N_B */
-#define KC_JBODY_D_F 99  /* 24: tangent of F */
-#define KC_JBODY_E 123  /* 8: solve of M^-1: hinge torque less the articulated bias, per column (Eq. 12) */
-#define KC_JBODY_DOUBLES 131
+#define KC_JBODY_ACC 27  /* 3: rddot_{Sc_i/N} (Eq. 26) */
+#define KC_JBODY_EULER 30  /* 3: moment about Sc_i, [I] omegadot_{S_i/N} + omega_{S_i/N} x [I] omega_{S_i/N} */
+#define KC_JBODY_RPRIME_S 33  /* 3: r'_{S_i/B} (Eq. 22) */
+#define KC_JBODY_ACC_S 36  /* 3: rddot_{S_i/N} */
+#define KC_JBODY_D_S 39  /* 24: tangent of s_hat_i */
+#define KC_JBODY_D_R_S 63  /* 24: tangent of r_{S_i/B} */
+#define KC_JBODY_D_N_B 87  /* 24: tangent of N_B */
+#define KC_JBODY_D_F 111  /* 24: tangent of F */
+#define KC_JBODY_E 135  /* 16: solve of M^-1: hinge torque less the articulated bias, per column (Eq. 12) */
+#define KC_JBODY_DOUBLES 151
+
+/* Blocks of KC_JL columns solved together: each sweep is a serial recursion along the chain (one
+ * body's step needs the last one's), so KC_JB independent ones keep the vector units busy */
+#define KC_JB 2
 
 #define KC_JBODY(jws, i) ((jws) + (size_t)(i) * KC_JBODY_DOUBLES)
 /* after the bodies: the hub's inverse 6x6 (Eq. 13), then the KC_JL columns being solved, 6 + N_TOTAL rows */
@@ -65,7 +75,7 @@
 
 static size_t jacobian_workspace_doubles(const kc_model *m)
 {
-    return (size_t)N_TOTAL * KC_JBODY_DOUBLES + 36 + (size_t)(6 + N_TOTAL) * KC_JL;
+    return (size_t)N_TOTAL * KC_JBODY_DOUBLES + 36 + (size_t)(6 + N_TOTAL) * KC_JL * KC_JB;
 }
 
 /* ---- 3-vectors of KC_JL lanes, [component][lane] ----
@@ -189,6 +199,20 @@ KC_LANE void lstore(const lane3 a, double *p)
 
 /* ==== the inverse dynamics at the solved accelerations, Eqs. 17-30 and the Newton-Euler sums ==== */
 
+/* Eq. 26 at a point r of a body, with its B-frame derivatives r', r'':
+ * rddot_{r/N} = rddot_B + omegadot_B x r + omega_B x (omega_B x r) + 2 omega_B x r' + r'' */
+static void inertial_acceleration(const double *ws, const double r[3], const double rp[3], const double rpp[3],
+                                  double out[3])
+{
+    const double *w = ws + KC_HUB_OMEGA, *rddot = ws + KC_HUB_RDDOT, *wdot = ws + KC_HUB_OMEGADOT;
+    double wr[3];
+    cross3(w, r, wr);
+    cross3(w, wr, out);
+    add_cross3(1.0, wdot, r, out);
+    add_cross3(2.0, w, rp, out);
+    for (int k = 0; k < 3; ++k) out[k] += rddot[k] + rpp[k];
+}
+
 /* Per body of chain c, B components: omega_{S_i/B}, its B-frame derivative alpha_{S_i/B} and
  * r'_{Sc_i/B} (Eqs. 22, 27, 30 with the accelerations a in place of zero), the total angular
  * velocity and acceleration, the inertia force f_i = m_i rddot_{Sc_i/N} (Eq. 26) and moment
@@ -197,7 +221,7 @@ KC_LANE void lstore(const lane3 a, double *p)
 static void inverse_dynamics_chain(const kc_model *m, const double *ws, double *jws, int c,
                                    const double *theta_dot, const double *theta_ddot)
 {
-    const double *w = ws + KC_HUB_OMEGA, *rddot = ws + KC_HUB_RDDOT, *wdot = ws + KC_HUB_OMEGADOT;
+    const double *w = ws + KC_HUB_OMEGA, *wdot = ws + KC_HUB_OMEGADOT;
     double omega_PB[3] = {0.0, 0.0, 0.0}, alpha_PB[3] = {0.0, 0.0, 0.0};
     double r_P[3] = {0.0, 0.0, 0.0}, rp_P[3] = {0.0, 0.0, 0.0}, rpp_P[3] = {0.0, 0.0, 0.0};
     const int first = CHAIN_OFFSET(c), end = CHAIN_OFFSET(c + 1);
@@ -230,12 +254,11 @@ static void inverse_dynamics_chain(const kc_model *m, const double *ws, double *
         cross3(alpha_SB, rho, rpp_Sc);
         add_cross3(1.0, omega_SB, tmp, rpp_Sc);
         for (int k = 0; k < 3; ++k) rpp_Sc[k] += rpp_S[k];
-        /* Eq. 26: rddot_{Sc_i/N} = rddot_B + omegadot_B x r + omega_B x (omega_B x r) + 2 omega_B x r' + r'' */
-        cross3(w, r_Sc, tmp);
-        cross3(w, tmp, acc);
-        add_cross3(1.0, wdot, r_Sc, acc);
-        add_cross3(2.0, w, rp_Sc, acc);
-        for (int k = 0; k < 3; ++k) acc[k] += rddot[k] + rpp_Sc[k];
+        inertial_acceleration(ws, r_Sc, rp_Sc, rpp_Sc, acc);
+        memcpy(jb + KC_JBODY_ACC, acc, sizeof acc);
+        /* the hinge point's, for the closed forms along theta_i */
+        inertial_acceleration(ws, r_S, rp_S, rpp_S, jb + KC_JBODY_ACC_S);
+        memcpy(jb + KC_JBODY_RPRIME_S, rp_S, sizeof rp_S);
         /* Eq. 30: omegadot_{S_i/N} = omegadot_B + alpha_{S_i/B} + omega_B x omega_{S_i/B} */
         cross3(w, omega_SB, alpha_SN);
         for (int k = 0; k < 3; ++k) {
@@ -246,6 +269,7 @@ static void inverse_dynamics_chain(const kc_model *m, const double *ws, double *
         mv3(I, alpha_SN, n_B);
         mv3(I, omega_SN, Iw);
         add_cross3(1.0, omega_SN, Iw, n_B);
+        memcpy(jb + KC_JBODY_EULER, n_B, 3 * sizeof(double));
         add_cross3(1.0, r_Sc, f, n_B);
         for (int k = 0; k < 3; ++k) {
             r_P[k] = r_S[k]; rp_P[k] = rp_S[k]; rpp_P[k] = rpp_S[k];
@@ -271,6 +295,47 @@ typedef struct kc_seeds {
     int rot[KC_JL], rate[KC_JL];
     int any_omega;
 } kc_seeds;
+
+/* The inward part of a tangent pass: hinge k's row s_k . (N_k - r_{S_k} x F_k) of chain c and
+ * the hub's F_B, L_B rows, from the bodies' tangents (from j0 on) in the workspace, subtracted
+ * from X */
+static inline __attribute__((always_inline)) void
+tangent_inward(const kc_model *m, const double *ws, const double *jws, int c, int j0, double *X, const int rot)
+{
+    const int first = CHAIN_OFFSET(c), end = CHAIN_OFFSET(c + 1);
+    lane3 d_F = {0}, d_N = {0};
+    for (int k = end - 1; k >= first; --k) {
+        const double *b = KC_BODY(ws, k), *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S;
+        const double *jb = KC_JBODY(jws, k);
+        double *row = X + (size_t)(6 + k) * KC_JL, arm[3];
+        kc_vl dtau = {0};
+        lane3 t;
+        if (k >= j0) {
+            lane3 d_s, d_r_S, dn, df;
+            lload(jb + KC_JBODY_D_N_B, dn);
+            lload(jb + KC_JBODY_D_F, df);
+            ladd(1.0, dn, d_N);
+            ladd(1.0, df, d_F);
+            memcpy(t, d_N, sizeof t);
+            if (rot) {
+                lload(jb + KC_JBODY_D_S, d_s);
+                lload(jb + KC_JBODY_D_R_S, d_r_S);
+                cross3(r_S, jb + KC_JBODY_F_SUM, arm);
+                for (int q = 0; q < 3; ++q) arm[q] = jb[KC_JBODY_N_SUM + q] - arm[q];
+                dtau = ldot_lp(d_s, arm);
+                ladd_cross_lp(-1.0, d_r_S, jb + KC_JBODY_F_SUM, t);
+            }
+        } else {
+            memcpy(t, d_N, sizeof t);
+        }
+        ladd_cross_pl(-1.0, r_S, d_F, t);
+        vl_store(row, vl_load(row) - (dtau + ldot_pl(s, t)));
+    }
+    for (int k = 0; k < 3; ++k) {
+        vl_store(X + k * KC_JL, vl_load(X + k * KC_JL) - d_F[k]);
+        vl_store(X + (3 + k) * KC_JL, vl_load(X + (3 + k) * KC_JL) - d_N[k]);
+    }
+}
 
 /* The tangent of the inverse dynamics of chain c along the seeds, from body j0 on (before it
  * every tangent is zero), subtracted from the columns X (rows: F_B, L_B, u).  Forward mode through
@@ -415,39 +480,107 @@ inverse_dynamics_tangent_chain(const kc_model *m, const double *ws, double *jws,
         memcpy(d_rp_P, d_rp_S, sizeof d_rp_P);
         memcpy(d_rpp_P, d_rpp_S, sizeof d_rpp_P);
     }
-    /* inward: hinge k's row s_k . (N_k - r_{S_k} x F_k), N_k, F_k the sums over bodies k..N */
-    lane3 d_F = {0}, d_N = {0};
-    for (int k = end - 1; k >= first; --k) {
-        const double *b = KC_BODY(ws, k), *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S;
-        const double *jb = KC_JBODY(jws, k);
-        double *row = X + (size_t)(6 + k) * KC_JL, arm[3];
-        kc_vl dtau = {0};
-        lane3 t;
-        if (k >= j0) {
-            lane3 d_s, d_r_S, dn, df;
-            lload(jb + KC_JBODY_D_N_B, dn);
-            lload(jb + KC_JBODY_D_F, df);
-            ladd(1.0, dn, d_N);
-            ladd(1.0, df, d_F);
-            memcpy(t, d_N, sizeof t);
-            if (rot) {
-                lload(jb + KC_JBODY_D_S, d_s);
-                lload(jb + KC_JBODY_D_R_S, d_r_S);
-                cross3(r_S, jb + KC_JBODY_F_SUM, arm);
-                for (int q = 0; q < 3; ++q) arm[q] = jb[KC_JBODY_N_SUM + q] - arm[q];
-                dtau = ldot_lp(d_s, arm);
-                ladd_cross_lp(-1.0, d_r_S, jb + KC_JBODY_F_SUM, t);
+    tangent_inward(m, ws, jws, c, j0, X, rot);
+}
+
+/* The tangent of the inverse dynamics of chain c along angles only (theta_j, one per lane), in
+ * closed form: theta_j turns bodies j.. about the axis s_j = a through O = r_{S_j}, fixed in
+ * the parent P of body j, at fixed rates and accelerations, so everything measured in P turns
+ * by a x and what is P's own does not: its angular velocity Om = omega_{P/N} and acceleration
+ * Omd, the acceleration a_O of O.  With rho = r_{Sc_i} - O, rho' its rate in P and b = Om x a,
+ *   d rddot_{Sc_i/N} = a x (rddot_{Sc_i/N} - a_O) + (Omd x a) x rho + Om x (b x rho)
+ *                      + b x (Om x rho) + 2 b x rho',
+ *   d e_i = a x e_i + [I_i] da + dw x [I_i] omega + omega x [I_i] dw  (e_i = n_i about Sc_i),
+ *   dw = -a x Om, da = -a x Omd - b x Om + b x omega_{S_i/N},
+ * for every body at once, no recursion; a lane before its body j has a = 0 and no tangent. */
+static void rotation_tangent_chain(const kc_model *m, const double *ws, double *jws, int c, int j0,
+                                   const kc_seeds *sd, double *X)
+{
+    const double *w = ws + KC_HUB_OMEGA, *wdot = ws + KC_HUB_OMEGADOT;
+    const double zero3[3] = {0.0, 0.0, 0.0};
+    const int first = CHAIN_OFFSET(c), end = CHAIN_OFFSET(c + 1);
+    /* per lane, from its body j on: a, O, Om, Omd, a_O, r'_O, omega_{P/B} */
+    lane3 a = {0}, O = {0}, Om = {0}, Omd = {0}, a_O = {0}, rp_O = {0}, w_P = {0};
+    lane3 b = {0}, aa_O = {0}, Omd_a = {0}, dw = {0}, c2 = {0};   /* b, a x a_O, Omd x a, dw, da - b x omega */
+    for (int i = j0; i < end; ++i) {
+        const double *bd = KC_BODY(ws, i);
+        const double *s = bd + KC_BODY_S, *r_S = bd + KC_BODY_R_S, *r_Sc = bd + KC_BODY_R_SC, *I = bd + KC_BODY_I_SC;
+        const double *jp = i > first ? KC_JBODY(jws, i - 1) : NULL;
+        double *jb = KC_JBODY(jws, i);
+        const double *acc = jb + KC_JBODY_ACC, *e = jb + KC_JBODY_EULER, *rp_Sc = jb + KC_JBODY_RPRIME_SC;
+        const double *omega_SN = jb + KC_JBODY_OMEGA_SN, *f = jb + KC_JBODY_F;
+        int fresh = 0;
+        for (int l = 0; l < KC_JL; ++l)
+            if (sd->rot[l] == i) {
+                const double *Om_j = jp ? jp + KC_JBODY_OMEGA_SN : w, *Omd_j = jp ? jp + KC_JBODY_ALPHA_SN : wdot;
+                const double *w_Pj = jp ? jp + KC_JBODY_OMEGA_SB : zero3;
+                for (int k = 0; k < 3; ++k) {
+                    a[k][l] = s[k]; O[k][l] = r_S[k]; Om[k][l] = Om_j[k]; Omd[k][l] = Omd_j[k];
+                    a_O[k][l] = jb[KC_JBODY_ACC_S + k]; rp_O[k][l] = jb[KC_JBODY_RPRIME_S + k]; w_P[k][l] = w_Pj[k];
+                }
+                fresh = 1;
             }
-        } else {
-            memcpy(t, d_N, sizeof t);
+        if (fresh) {
+            memset(b, 0, sizeof b); memset(aa_O, 0, sizeof aa_O); memset(Omd_a, 0, sizeof Omd_a);
+            memset(dw, 0, sizeof dw); memset(c2, 0, sizeof c2);
+            ladd_cross_ll(Om, a, b);
+            ladd_cross_ll(a, a_O, aa_O);
+            ladd_cross_ll(Omd, a, Omd_a);
+            ladd_cross_ll(Om, a, dw);          /* -a x Om */
+            ladd_cross_ll(Omd, a, c2);         /* -a x Omd */
+            {
+                lane3 t;
+                memset(t, 0, sizeof t);
+                ladd_cross_ll(b, Om, t);
+                ladd(-1.0, t, c2);             /* - b x Om */
+            }
         }
-        ladd_cross_pl(-1.0, r_S, d_F, t);
-        vl_store(row, vl_load(row) - (dtau + ldot_pl(s, t)));
+        double Iw[3];
+        lane3 rho, rhop, d_acc, d_r_Sc, d_n, t1, t2, d_s, d_r_S;
+        for (int k = 0; k < 3; ++k) {
+            rho[k] = vl_splat(r_Sc[k]) - O[k];
+            rhop[k] = vl_splat(rp_Sc[k]) - rp_O[k];
+            t1[k] = vl_splat(r_S[k]) - O[k];
+        }
+        ladd_cross_ll(rho, w_P, rhop);         /* rho' = r'_{Sc_i} - r'_O - omega_{P/B} x rho */
+        /* the acceleration of Sc_i (Eq. 26 turned) */
+        memset(d_acc, 0, sizeof d_acc);
+        ladd_cross_lp(1.0, a, acc, d_acc);
+        ladd(-1.0, aa_O, d_acc);
+        ladd_cross_ll(Omd_a, rho, d_acc);
+        memset(t2, 0, sizeof t2);
+        ladd_cross_ll(b, rho, t2);
+        ladd_cross_ll(Om, t2, d_acc);
+        memset(t2, 0, sizeof t2);
+        ladd_cross_ll(Om, rho, t2);
+        ladd_cross_ll(b, t2, d_acc);
+        ladd_cross_ll(b, rhop, d_acc);
+        ladd_cross_ll(b, rhop, d_acc);         /* 2 b x rho' */
+        /* the moment about B: d e + d r_{Sc_i} x f + r_{Sc_i} x m d acc */
+        memset(d_r_Sc, 0, sizeof d_r_Sc);
+        ladd_cross_ll(a, rho, d_r_Sc);
+        memcpy(t2, c2, sizeof t2);
+        ladd_cross_lp(1.0, b, omega_SN, t2);   /* da */
+        lmv(I, t2, d_n, 0);
+        ladd_cross_lp(1.0, a, e, d_n);
+        mv3(I, omega_SN, Iw);
+        ladd_cross_lp(1.0, dw, Iw, d_n);
+        lmv(I, dw, t2, 0);
+        ladd_cross_pl(1.0, omega_SN, t2, d_n);
+        ladd_cross_lp(1.0, d_r_Sc, f, d_n);
+        ladd_cross_pl(MASS(i), r_Sc, d_acc, d_n);
+        for (int k = 0; k < 3; ++k) d_acc[k] *= vl_splat(MASS(i));
+        /* the hinge's axis and point for the inward sums */
+        memset(d_s, 0, sizeof d_s);
+        memset(d_r_S, 0, sizeof d_r_S);
+        ladd_cross_lp(1.0, a, s, d_s);
+        ladd_cross_ll(a, t1, d_r_S);
+        lstore(d_s, jb + KC_JBODY_D_S);
+        lstore(d_r_S, jb + KC_JBODY_D_R_S);
+        lstore(d_n, jb + KC_JBODY_D_N_B);
+        lstore(d_acc, jb + KC_JBODY_D_F);
     }
-    for (int k = 0; k < 3; ++k) {
-        vl_store(X + k * KC_JL, vl_load(X + k * KC_JL) - d_F[k]);
-        vl_store(X + (3 + k) * KC_JL, vl_load(X + (3 + k) * KC_JL) - d_N[k]);
-    }
+    tangent_inward(m, ws, jws, c, j0, X, 1);
 }
 
 /* The tangent pass specialized for the kinds of direction a block holds (angles: the bodies
@@ -500,30 +633,30 @@ static void hub_tangent(const kc_model *m, const double *ws, const kc_seeds *sd,
 
 /* ==== M^-1 on KC_JL columns: the articulated-body sweeps of the recursive solve (Eqs. 11-15) ==== */
 
-/* X (rows F_B, L_B, u; KC_JL columns) <- M^-1 X (rows rddot_B, omegadot_B, theta_ddot), with the
- * factors U_i, 1/D_i of chain_articulated and the hub's inverse 6x6 (no velocity terms: those
- * are in the right-hand side).  The rows u_i of bodies i > hi are zero (unit columns of M^-1),
- * so is all the inward sweep carries from them. */
+
+/* X (KC_JB blocks of 6 + N_TOTAL rows F_B, L_B, u by KC_JL columns, one after the other) <-
+ * M^-1 X (rows rddot_B, omegadot_B, theta_ddot), with the factors U_i, 1/D_i of
+ * chain_articulated and the hub's inverse 6x6 (no velocity terms: those are in the right-hand
+ * side).  The rows u_i of bodies i > hi are zero (unit columns of M^-1), so is all the inward
+ * sweep carries from them. */
 static void solve_columns(const kc_model *m, const double *ws, double *jws, double *X, int hi)
 {
+    const size_t bs = (size_t)(6 + N_TOTAL) * KC_JL;
     const double *Hinv = KC_JHUB_INV(jws);
-    lane3 n0 = {0}, f0 = {0};
+    lane3 n0[KC_JB], f0[KC_JB];
+    memset(n0, 0, sizeof n0);
+    memset(f0, 0, sizeof f0);
     for (int c = 0; c < N_CHAINS; ++c) {
         const int first = CHAIN_OFFSET(c);
-        lane3 n = {0}, f = {0};
+        lane3 n[KC_JB], f[KC_JB];
+        memset(n, 0, sizeof n);
+        memset(f, 0, sizeof f);
         for (int i = CHAIN_OFFSET(c + 1) - 1; i >= first; --i) {
             const double *b = KC_BODY(ws, i), *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *U = b + KC_BODY_ART_U;
-            double *row = X + (size_t)(6 + i) * KC_JL, r[3];
+            double *E = KC_JBODY(jws, i) + KC_JBODY_E, r[3];
             if (i > hi) {
-                memset(KC_JBODY(jws, i) + KC_JBODY_E, 0, KC_JL * sizeof(double));
+                memset(E, 0, KC_JB * KC_JL * sizeof(double));
                 continue;
-            }
-            const kc_vl e = vl_load(row) - ldot_pl(s, n);          /* e_i = u_i - s_i . n */
-            vl_store(KC_JBODY(jws, i) + KC_JBODY_E, e);
-            if (!LOCKED(i)) {
-                const kc_vl eD = e * vl_splat(b[KC_BODY_ART_DINV]);
-                ladd_scaled(U, eD, n);
-                ladd_scaled(U + 3, eD, f);
             }
             if (i > first) {
                 const double *r_Sp = KC_BODY(ws, i - 1) + KC_BODY_R_S;
@@ -531,43 +664,61 @@ static void solve_columns(const kc_model *m, const double *ws, double *jws, doub
             } else {
                 memcpy(r, r_S, sizeof r);
             }
-            ladd_cross_pl(1.0, r, f, n);                                   /* moment to the parent's hinge */
+            for (int q = 0; q < KC_JB; ++q) {
+                const kc_vl e = vl_load(X + q * bs + (size_t)(6 + i) * KC_JL) - ldot_pl(s, n[q]);  /* e_i = u_i - s_i . n */
+                vl_store(E + q * KC_JL, e);
+                if (!LOCKED(i)) {
+                    const kc_vl eD = e * vl_splat(b[KC_BODY_ART_DINV]);
+                    ladd_scaled(U, eD, n[q]);
+                    ladd_scaled(U + 3, eD, f[q]);
+                }
+                ladd_cross_pl(1.0, r, f[q], n[q]);                       /* moment to the parent's hinge */
+            }
         }
-        ladd(1.0, n, n0);
-        ladd(1.0, f, f0);
+        for (int q = 0; q < KC_JB; ++q) {
+            ladd(1.0, n[q], n0[q]);
+            ladd(1.0, f[q], f0[q]);
+        }
     }
     /* Eqs. 14, 15: [rddot_B; omegadot_B] = H^-1 [v_Trans; v_Rot], v = q_hub - chain biases */
-    {
+    for (int q = 0; q < KC_JB; ++q) {
+        double *Xq = X + q * bs;
         kc_vl v[6];
         for (int k = 0; k < 3; ++k) {
-            v[k] = vl_load(X + k * KC_JL) - f0[k];
-            v[3 + k] = vl_load(X + (3 + k) * KC_JL) - n0[k];
+            v[k] = vl_load(Xq + k * KC_JL) - f0[q][k];
+            v[3 + k] = vl_load(Xq + (3 + k) * KC_JL) - n0[q][k];
         }
         for (int r = 0; r < 6; ++r) {
             kc_vl acc = vl_splat(Hinv[6 * r]) * v[0];
             for (int k = 1; k < 6; ++k) acc += vl_splat(Hinv[6 * r + k]) * v[k];
-            vl_store(X + r * KC_JL, acc);
+            vl_store(Xq + r * KC_JL, acc);
         }
     }
     /* Eq. 11 by the outward sweep */
     for (int c = 0; c < N_CHAINS; ++c) {
-        lane3 al, a;
+        lane3 al[KC_JB], a[KC_JB];
         double r_P[3] = {0.0, 0.0, 0.0};
-        for (int k = 0; k < 3; ++k) { a[k] = vl_load(X + k * KC_JL); al[k] = vl_load(X + (3 + k) * KC_JL); }
+        for (int q = 0; q < KC_JB; ++q)
+            for (int k = 0; k < 3; ++k) {
+                a[q][k] = vl_load(X + q * bs + k * KC_JL);
+                al[q][k] = vl_load(X + q * bs + (3 + k) * KC_JL);
+            }
         for (int i = CHAIN_OFFSET(c); i < CHAIN_OFFSET(c + 1); ++i) {
             const double *b = KC_BODY(ws, i), *s = b + KC_BODY_S, *r_S = b + KC_BODY_R_S, *U = b + KC_BODY_ART_U;
-            double *row = X + (size_t)(6 + i) * KC_JL, r[3];
+            const double *E = KC_JBODY(jws, i) + KC_JBODY_E;
+            double r[3];
             for (int k = 0; k < 3; ++k) { r[k] = r_S[k] - r_P[k]; r_P[k] = r_S[k]; }
-            ladd_cross_lp(1.0, al, r, a);       /* a_{S_i} = a_{S_{i-1}} + alpha x r_{S_i/S_{i-1}} */
-            if (LOCKED(i)) {
-                memset(row, 0, KC_JL * sizeof(double));
-                continue;
-            }
-            {
-                const kc_vl e = vl_load(KC_JBODY(jws, i) + KC_JBODY_E);
-                const kc_vl thdd = (e - (ldot_pl(U, al) + ldot_lp(a, U + 3))) * vl_splat(b[KC_BODY_ART_DINV]);
+            for (int q = 0; q < KC_JB; ++q) {
+                double *row = X + q * bs + (size_t)(6 + i) * KC_JL;
+                ladd_cross_lp(1.0, al[q], r, a[q]);       /* a_{S_i} = a_{S_{i-1}} + alpha x r_{S_i/S_{i-1}} */
+                if (LOCKED(i)) {
+                    memset(row, 0, KC_JL * sizeof(double));
+                    continue;
+                }
+                const kc_vl thdd = (vl_load(E + q * KC_JL) - (ldot_pl(U, al[q]) + ldot_lp(a[q], U + 3)))
+                                   * vl_splat(b[KC_BODY_ART_DINV]);
                 vl_store(row, thdd);
-                ladd_scaled(s, thdd, al);
+                ladd_scaled(s, thdd, al[q]);
             }
         }
     }
@@ -627,33 +778,44 @@ static int jacobian(const kc_model *m, double *ws, double *jws, const double ome
     if ((status = hub_inverse(ws, KC_JHUB_INV(jws)))) return status;
     for (int c = 0; c < N_CHAINS; ++c) inverse_dynamics_chain(m, ws, jws, c, theta_dot, theta_ddot);
     double *X = KC_JCOLS(jws);
-    for (int col0 = 0; col0 < ncol; col0 += KC_JL) {
-        kc_seeds sd;
-        int kinds = 0, hi = -1;   /* the last body whose row of X is seeded (M^-1's columns) */
-        memset(&sd, 0, sizeof sd);
-        memset(X, 0, (size_t)(6 + n) * KC_JL * sizeof(double));
-        for (int l = 0; l < KC_JL; ++l) {
-            sd.rot[l] = sd.rate[l] = -1;
-            if (col0 + l < ncol) seed_lane(m, &sd, X, l, col0 + l);
-            kinds |= (sd.rot[l] >= 0) << 2 | (sd.rate[l] >= 0) << 1;
-            if (col0 + l >= 9 + 2 * n && col0 + l < ncol) hi = col0 + l - (9 + 2 * n);
-        }
-        kinds |= sd.any_omega;
-        /* d a/d x = -M^-1 d ID/d x: the tangents of ID, negated, into X */
-        if (kinds) {
-            if (sd.any_omega) hub_tangent(m, ws, &sd, X);
-            for (int c = 0; c < N_CHAINS; ++c) {
-                const int j0 = first_touched(m, &sd, c);
-                if (j0 < CHAIN_OFFSET(c + 1)) tangent_variants[kinds](m, ws, jws, c, j0, &sd, theta_dot, theta_ddot, X);
+    const size_t bs = (size_t)(6 + n) * KC_JL;
+    for (int col00 = 0; col00 < ncol; col00 += KC_JB * KC_JL) {
+        int hi = -1;   /* the last body whose row of X is seeded (M^-1's columns) */
+        memset(X, 0, KC_JB * bs * sizeof(double));
+        for (int q = 0; q < KC_JB; ++q) {
+            const int col0 = col00 + q * KC_JL;
+            double *Xq = X + q * bs;
+            kc_seeds sd;
+            int kinds = 0;
+            memset(&sd, 0, sizeof sd);
+            for (int l = 0; l < KC_JL; ++l) {
+                sd.rot[l] = sd.rate[l] = -1;
+                if (col0 + l < ncol) seed_lane(m, &sd, Xq, l, col0 + l);
+                kinds |= (sd.rot[l] >= 0) << 2 | (sd.rate[l] >= 0) << 1;
+                if (col0 + l >= 9 + 2 * n && col0 + l < ncol && col0 + l - (9 + 2 * n) > hi) hi = col0 + l - (9 + 2 * n);
+            }
+            kinds |= sd.any_omega;
+            /* d a/d x = -M^-1 d ID/d x: the tangents of ID, negated, into X */
+            if (kinds) {
+                hi = n - 1;
+                if (sd.any_omega) hub_tangent(m, ws, &sd, Xq);
+                for (int c = 0; c < N_CHAINS; ++c) {
+                    const int j0 = first_touched(m, &sd, c);
+                    if (j0 >= CHAIN_OFFSET(c + 1)) continue;
+                    if (kinds == 4) rotation_tangent_chain(m, ws, jws, c, j0, &sd, Xq);
+                    else tangent_variants[kinds](m, ws, jws, c, j0, &sd, theta_dot, theta_ddot, Xq);
+                }
             }
         }
-        solve_columns(m, ws, jws, X, kinds ? n - 1 : hi);
-        for (int r = 0; r < 6 + n; ++r)
-            for (int l = 0; l < KC_JL && col0 + l < ncol; ++l)
-                J[(size_t)r * ncol + col0 + l] = X[(size_t)r * KC_JL + l];
+        solve_columns(m, ws, jws, X, hi);
+        for (int q = 0; q < KC_JB; ++q)
+            for (int r = 0; r < 6 + n; ++r)
+                for (int l = 0, col = col00 + q * KC_JL; l < KC_JL && col < ncol; ++l, ++col)
+                    J[(size_t)r * ncol + col] = X[q * bs + (size_t)r * KC_JL + l];
     }
     return 0;
 }
+
 
 size_t KC_FN(jacobian_workspace_doubles)(const kc_model *m)
 {

@@ -73,6 +73,10 @@ JACOBIAN_LANES = 8
 """The most directions the Jacobian propagates at once (the room its tangent slots have): one
 AVX-512 register of doubles; the kernel takes one register's worth, 8, 4 (AVX) or 2."""
 
+JACOBIAN_SOLVE_BLOCKS = 2
+"""Blocks of lanes the Jacobian's M^-1 sweeps take at once (the room its E slot has): each sweep is a
+serial recursion along the chain, two independent ones keep the vector units busy."""
+
 JBODY_SLOTS = (
     # the inverse dynamics at the solved accelerations
     Slot("OMEGA_SB", 3, "omega_{S_i/B}", "Eq. 27"),
@@ -84,10 +88,15 @@ JBODY_SLOTS = (
     Slot("N_B", 3, "inertia moment about B of body i"),
     Slot("F_SUM", 3, "sum of F over bodies i..N of the chain"),
     Slot("N_SUM", 3, "sum of N_B over bodies i..N of the chain"),
+    Slot("ACC", 3, "rddot_{Sc_i/N}", "Eq. 26"),
+    Slot("EULER", 3, "moment about Sc_i, [I] omegadot_{S_i/N} + omega_{S_i/N} x [I] omega_{S_i/N}"),
+    Slot("RPRIME_S", 3, "r'_{S_i/B}", "Eq. 22"),
+    Slot("ACC_S", 3, "rddot_{S_i/N}"),
     # tangents, JACOBIAN_LANES directions each, [component][lane]
     Slot("D_S", 3 * JACOBIAN_LANES, "tangent of s_hat_i"),
     Slot("D_R_S", 3 * JACOBIAN_LANES, "tangent of r_{S_i/B}"),
     Slot("D_N_B", 3 * JACOBIAN_LANES, "tangent of N_B"),
     Slot("D_F", 3 * JACOBIAN_LANES, "tangent of F"),
-    Slot("E", JACOBIAN_LANES, "solve of M^-1: hinge torque less the articulated bias, per column", "Eq. 12"),
+    Slot("E", JACOBIAN_SOLVE_BLOCKS * JACOBIAN_LANES,
+         "solve of M^-1: hinge torque less the articulated bias, per column", "Eq. 12"),
 )

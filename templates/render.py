@@ -53,6 +53,7 @@ def generic_kernel_data() -> dict:
         body_slots=layout.offsets(layout.BODY_SLOTS),
         body_doubles=layout.block_size(layout.BODY_SLOTS),
         lanes=layout.JACOBIAN_LANES,
+        solve_blocks=layout.JACOBIAN_SOLVE_BLOCKS,
         jbody_slots=layout.offsets(layout.JBODY_SLOTS),
         jbody_doubles=layout.block_size(layout.JBODY_SLOTS),
         spec=None,
