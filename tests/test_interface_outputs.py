@@ -101,7 +101,52 @@ def test_hinge_loads_balance_the_hub(general_run):
     """Free body of the hub: the loads of the chains' first hinges, reversed,
     plus the external ones, give the hub's own Newton-Euler equations with the
     loop's accelerations (non-gravitational: gravity is uniform)."""
-    sc, tr = general_run
+    _hub_balance(*general_run)
+
+
+def test_hinge_loads_with_the_gravity_gradient_balance_the_hub():
+    """The same free body with ``[gravity] gradient = true``: each body's
+    gravity beyond the uniform field (its own position and inertia) loads the
+    hinges inboard of it, and the hub's own share acts on the hub (the oracle's
+    MacCullagh force and torque, written here: minus the gradient of the
+    potential by central differences, and 3 mu / R^3 (R_hat x I R_hat)).  The
+    chains' shares reach the first hinges with 1e4 times the balance's
+    tolerance, so leaving them out fails."""
+    sc = random_scenario(12, (3, 2), gravity=True, duration=0.3, dt=1e-3, output_dt=0.1, inputs=True)
+    sc = dataclasses.replace(sc, gravity=dataclasses.replace(sc.gravity, gradient=True),
+                             output=Output(bodies="all", hinge_loads=True))
+    tr = run(sc)
+    sm = build(sc)
+    X = np.hstack([tr.r_BN_N, tr.v_BN_N, tr.sigma_BN, tr.omega_BN_B, tr.theta, tr.theta_dot])
+    chain_share = np.abs(sm.gravity_parts(X)[:, :, 0:3].sum(axis=1)).max()
+    tol = _hub_balance(sc, tr, hub_gravity=_hub_gravity_gradient)
+    assert chain_share > 1e4 * tol
+
+
+def _hub_gravity_gradient(sc, tr, k):
+    """(F, L about the hub's CoM) of the hub's gravity beyond the uniform field at C, B
+    components: MacCullagh's V = -mu m / R - mu / (2 R^3) (tr I - 3 R^T I R / R^2)."""
+    hub, mu = sc.model.hub, sc.gravity.mu
+    BN = mrp_to_dcm(tr.sigma_BN[k])
+    R = BN @ tr.r_BN_N[k] + hub.r_BcB_B                     # from the attracting body to the hub's CoM
+    I = hub.I_Bc_B
+
+    def V2(R):                                               # the inertia term
+        r = np.linalg.norm(R)
+        return -mu / (2 * r ** 3) * (np.trace(I) - 3 * R @ I @ R / r ** 2)
+
+    h = 1e-6 * np.linalg.norm(R)
+    F_2 = -np.array([(V2(R + h * e) - V2(R - h * e)) / (2 * h) for e in np.eye(3)])
+    r_C = BN @ tr.r_CN_N[k]
+    F_pm = -mu * hub.mass * (R / np.linalg.norm(R) ** 3 - r_C / np.linalg.norm(r_C) ** 3)
+    u = R / np.linalg.norm(R)
+    return F_pm + F_2, 3 * mu / np.linalg.norm(R) ** 3 * np.cross(u, I @ u)
+
+
+def _hub_balance(sc, tr, hub_gravity=None) -> float:
+    """Assert the hub's Newton-Euler equations from the first hinges' loads; ``hub_gravity(sc,
+    tr, k)`` the hub's gravity beyond the uniform field (F at its CoM, L about it, B
+    components).  Returns the largest tolerance used (N or N m)."""
     sm = build(sc)
     hub = sc.model.hub
     n = sc.model.n_total
@@ -109,6 +154,7 @@ def test_hinge_loads_balance_the_hub(general_run):
     I_B = hub.I_Bc_B - hub.mass * tilde(hub.r_BcB_B) @ tilde(hub.r_BcB_B)
     e = tr.extra
     mu = sc.gravity.mu
+    tol = 0.0
     for k in range(len(tr.t)):
         x = np.concatenate([tr.r_BN_N[k], tr.v_BN_N[k], tr.sigma_BN[k], tr.omega_BN_B[k],
                             tr.theta[k], tr.theta_dot[k]])
@@ -118,18 +164,24 @@ def test_hinge_loads_balance_the_hub(general_run):
         a_B = BN @ (xdot[3:6] - g_N)
         w, wd = tr.omega_BN_B[k], xdot[9:12]
         F, L = np.zeros(3), np.zeros(3)
+        c = hub.r_BcB_B
+        if hub_gravity is not None:
+            F_g, L_g = hub_gravity(sc, tr, k)
+            F, L = F + F_g, L + L_g + np.cross(c, F_g)
         for i in first:
             S_to_B = _dcm_BS(sc, tr, k, i)
             r_S = BN @ (e["r_SN_N"][k, i] - tr.r_BN_N[k])
             f_B, l_B = S_to_B @ e["F_hinge_S"][k, i], S_to_B @ e["L_hinge_S"][k, i]
             F -= f_B
             L -= l_B + np.cross(r_S, f_B)
-        c = hub.r_BcB_B
+        tol_F, tol_L = 1e-9 * max(1.0, np.abs(F).max()), 1e-9 * max(1.0, np.abs(L).max())
         np.testing.assert_allclose(F, hub.mass * (a_B + np.cross(wd, c) + np.cross(w, np.cross(w, c))),
-                                   atol=1e-9 * max(1.0, np.abs(F).max()))
+                                   rtol=0, atol=tol_F)
         np.testing.assert_allclose(L, I_B @ wd + np.cross(w, I_B @ w) + hub.mass * np.cross(c, a_B),
-                                   atol=1e-9 * max(1.0, np.abs(L).max()))
+                                   rtol=0, atol=tol_L)
+        tol = max(tol, tol_F, tol_L)
     assert n > 0
+    return tol
 
 
 def _dcm_BS(sc, tr, k, i):

@@ -135,6 +135,7 @@ cdef extern from "integrator.h" nogil:
                                const double *L_B, const double *F_N, const double *load_row,
                                double *xdot)
     void kc_sim_load_row(kc_sim *s, double t, const double *x, double *row)
+    void kc_sim_gravity_parts(kc_sim *s, const double *x, double *parts)
     void kc_sim_set_state(kc_sim *s, const double *x)
     void kc_sim_inputs_changed(kc_sim *s)
     void kc_sim_init(kc_sim *s)
@@ -543,6 +544,20 @@ cdef class Simulator:
         finally:
             self.locked[:] = saved
         return out, hub, xdot
+
+    def gravity_parts(self, X):
+        """For each state row of X, each body's share of gravity beyond the uniform field at C
+        when the gradient is on (kc_sim_gravity_parts): (K, n_total, 6), per body the force at
+        its center of mass then the torque about it, B components; zeros without the gradient."""
+        cdef double[:, ::1] Xv = np.ascontiguousarray(X, dtype=float)
+        if Xv.shape[1] != self.nx:
+            raise ValueError(f"X: expected rows of {self.nx} numbers")
+        cdef long K = Xv.shape[0], k
+        out = np.zeros((K, max(self.n_total, 1), 6))
+        cdef double[:, :, ::1] o = out
+        for k in range(K):
+            kc_sim_gravity_parts(&self.s, &Xv[k, 0], &o[k, 0, 0])
+        return out[:, :self.n_total]
 
     def mass_props(self, omega, theta, theta_dot):
         """(m_sc, r_C/B, inertial velocity of C relative to B), B components."""

@@ -263,9 +263,11 @@ static double gravity_part(double mu, double m, const double I[9], const double 
  * and hinge i the component along s_i of the moment about S_i of the loads of
  * bodies i..N (its partial velocities, Table 2).  r_BN_B: B from the
  * attracting body, g_C_B the field at C (both B components); after kinematics.
+ * u NULL: no hinge torques; parts (unless NULL): body j's F_j and tau_j at
+ * parts + 6 j (B components), for its hinge's reaction load.
  * Returns the potential of all parts. */
 static double gravity_gradient(kc_sim *s, const double r_BN_B[3], const double g_C_B[3], double F_B[3],
-                               double L_B[3], double *u) {
+                               double L_B[3], double *u, double *parts) {
     const kc_model *m = s->model;
     const kc_layout *w = &s->layout;
     double R[3], F[3], tau[3], V;
@@ -282,12 +284,16 @@ static double gravity_gradient(kc_sim *s, const double r_BN_B[3], const double g
             const double *r_Sc = b + w->r_sc, *r_S = b + w->r_s, *s_hat = b + w->s;
             for (int i = 0; i < 3; ++i) R[i] = r_BN_B[i] + r_Sc[i];
             V += gravity_part(s->mu, m->mass[j], b + w->i_sc, R, g_C_B, F, tau);
+            if (parts) {
+                memcpy(parts + 6 * (size_t)j, F, sizeof F);
+                memcpy(parts + 6 * (size_t)j + 3, tau, sizeof tau);
+            }
             cross3(r_Sc, F, rxF);
             for (int i = 0; i < 3; ++i) { Fsum[i] += F[i]; Nsum[i] += rxF[i] + tau[i]; }
             /* moment about S_j of bodies j..N: Nsum - r_S x Fsum */
             double rS_F[3];
             cross3(r_S, Fsum, rS_F);
-            if (!(m->locked && m->locked[j]))
+            if (u && !(m->locked && m->locked[j]))
                 u[j] += s_hat[0] * (Nsum[0] - rS_F[0]) + s_hat[1] * (Nsum[1] - rS_F[1]) + s_hat[2] * (Nsum[2] - rS_F[2]);
         }
         for (int i = 0; i < 3; ++i) { F_B[i] += Fsum[i]; L_B[i] += Nsum[i]; }
@@ -399,6 +405,17 @@ void kc_sim_load_row(kc_sim *s, double t, const double *x, double *row) {
     }
 }
 
+/* point-mass gravity at the system's center of mass C, g_N (N components); after kinematics */
+static void uniform_gravity(kc_sim *s, const double *x, const double BN[9], double g_N[3]) {
+    double m_sc, c_B[3], cdot_B[3], c_N[3], r_CN[3];
+    s->api->mass_props(s->model, s->ws, &m_sc, c_B, cdot_B);
+    mat_T_vec(BN, c_B, c_N);
+    for (int i = 0; i < 3; ++i) r_CN[i] = x[X_R + i] + c_N[i];
+    double r = sqrt(dot3(r_CN, r_CN));
+    double f = -s->mu / (r * r * r);
+    for (int i = 0; i < 3; ++i) g_N[i] = f * r_CN[i];
+}
+
 /* Phase 1 of the kernel at x, [BN], the hub loads in B and gravity: F_B = [BN] F_N, L_B = L_B_in,
  * the loads on bodies at t (or as recorded in load_rows), point-mass gravity at C as the uniform
  * field g_N (N components), and with the gradient each body's share added into F_B, L_B and the
@@ -415,20 +432,27 @@ static void stage_loads(kc_sim *s, double t, const double *x, const double L_B_i
     mat_vec(BN, F_N, F_B);
     if (s->in.n_loads) body_loads(s, t, BN, load_rows, F_B, L_B, s->u);
     if (s->mu > 0.0) { /* point-mass gravity at C, a uniform field on every body */
-        double m_sc, c_B[3], cdot_B[3], c_N[3], r_CN[3];
-        s->api->mass_props(m, ws, &m_sc, c_B, cdot_B);
-        mat_T_vec(BN, c_B, c_N);
-        for (int i = 0; i < 3; ++i) r_CN[i] = x[X_R + i] + c_N[i];
-        double r = sqrt(dot3(r_CN, r_CN));
-        double f = -s->mu / (r * r * r);
-        for (int i = 0; i < 3; ++i) g_N[i] = f * r_CN[i];
+        uniform_gravity(s, x, BN, g_N);
         if (s->gradient) {
             double r_B[3], g_B[3];
             mat_vec(BN, x + X_R, r_B);
             mat_vec(BN, g_N, g_B);
-            gravity_gradient(s, r_B, g_B, F_B, L_B, s->u);
+            gravity_gradient(s, r_B, g_B, F_B, L_B, s->u, NULL);
         }
     }
+}
+
+void kc_sim_gravity_parts(kc_sim *s, const double *x, double *parts) {
+    const int n = s->model->n_total;
+    double BN[9], g_N[3], r_B[3], g_B[3], F_B[3] = {0.0, 0.0, 0.0}, L_B[3] = {0.0, 0.0, 0.0};
+    memset(parts, 0, sizeof(double) * 6 * (size_t)n);
+    if (!(s->mu > 0.0 && s->gradient)) return;
+    s->api->kinematics(s->model, s->ws, x + X_OMEGA, x + X_THETA, x + X_THETA + n);
+    mrp_to_dcm(x + X_SIGMA, BN);
+    uniform_gravity(s, x, BN, g_N);
+    mat_vec(BN, x + X_R, r_B);
+    mat_vec(BN, g_N, g_B);
+    gravity_gradient(s, r_B, g_B, F_B, L_B, NULL, parts);
 }
 
 /* xdot at (t, x) for the hinge torques s->u, the given hub loads and the body
@@ -530,7 +554,7 @@ void kc_sim_record(kc_sim *s, double t, const double *x, double *x_row, double *
     if (s->mu > 0.0 && s->gradient) { /* forces and torques discarded: only the potential */
         double r_B[3], g_B[3] = {0.0, 0.0, 0.0}, F[3] = {0.0, 0.0, 0.0}, L[3] = {0.0, 0.0, 0.0};
         mat_vec(BN, x + X_R, r_B);
-        aux[KC_AUX_V_GG] = gravity_gradient(s, r_B, g_B, F, L, s->u) + s->mu * m_sc / sqrt(dot3(r_CN, r_CN));
+        aux[KC_AUX_V_GG] = gravity_gradient(s, r_B, g_B, F, L, NULL, NULL) + s->mu * m_sc / sqrt(dot3(r_CN, r_CN));
     }
     /* the command and the torque applied over the step that starts here */
     motor_commands(s, t, motor);

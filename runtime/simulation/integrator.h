@@ -256,6 +256,10 @@ int kc_sim_derivative_with(kc_sim *s, double t, const double *x, const double *m
                            double *xdot);
 /* the body loads at (t, x) as a recorded row: per load F_N, T_N, r_PN_N (KC_LOAD_ROW doubles) */
 void kc_sim_load_row(kc_sim *s, double t, const double *x, double *row);
+/* with the gravity gradient on: each body's share of gravity beyond the uniform field at C
+ * (gravity_gradient) at state x, per body F (at its center of mass) then tau (about it), B
+ * components, 6 doubles a body (zeros without the gradient); for the hinge reaction loads */
+void kc_sim_gravity_parts(kc_sim *s, const double *x, double *parts);
 /* replace the state at the current time (after an event); rows already written stay */
 void kc_sim_set_state(kc_sim *s, const double *x);
 /* after new commands or locks at the current time: the derivative at (t, x) is

@@ -16,8 +16,11 @@ parent transmits through hinge i to bodies i..N of the chain (Newton-Euler
 of those bodies: F_i = sum m_j a_j, L_i = sum I_j alpha_j + omega_j x I_j
 omega_j + r_{Sc_j/S_i} x m_j a_j), in S_i components, less the loads on those
 bodies (``[[load]]``: F_i -= sum F, L_i -= sum r_{P/S_i} x F + T).
-Gravity is the uniform field of the loop and loads nothing; the hinge's
-own torque (motor and spring-damper) is the s_i component of L_i.
+Gravity's uniform field at the system's center of mass loads nothing (the
+kernel's accelerations are relative to it); with ``[gravity] gradient`` each
+body's share beyond it (the loop's own, ``Simulator.gravity_parts``: a force
+at its center of mass and a torque about it) is subtracted as such a load.
+The hinge's own torque (motor and spring-damper) is the s_i component of L_i.
 """
 
 from __future__ import annotations
@@ -95,6 +98,13 @@ def external_loads_B(body_loads, dof_names, loads, r_BN_N, sigma_BN) -> list:
     to_B = lambda v: np.einsum("kab,kb->ka", BN, v)  # noqa: E731
     return [(dof_names.index(ld.body), to_B(loads[:, k, 0:3]), to_B(loads[:, k, 3:6]),
              to_B(loads[:, k, 6:9] - r_BN_N)) for k, ld in enumerate(body_loads) if ld.body in dof_names]
+
+
+def gravity_gradient_loads(sm, X, ws: dict) -> list:
+    """Each body's gravity beyond the uniform field at C (the loop's gravity gradient) at the
+    rows X, as loads on bodies (``external_loads_B``'s form): at its center of mass."""
+    parts = sm.gravity_parts(X)
+    return [(j, parts[:, j, 0:3], parts[:, j, 3:6], ws["R_SC"][:, j]) for j in range(parts.shape[1])]
 
 
 def hinge_loads(model, ws: dict, dcm_BS, theta_ddot, external=()) -> tuple[np.ndarray, np.ndarray]:
@@ -197,6 +207,8 @@ def outputs(scenario, sm, t, X, U, L, F, locked, body_loads) -> dict:
         if loads:
             external = external_loads_B(scenario.body_loads, list(model.dof_names), body_loads,
                                         X[:, 0:3], X[:, 6:9])
+            if scenario.gravity is not None and scenario.gravity.gradient:
+                external += gravity_gradient_loads(sm, X, ws)
             F_S, L_S = hinge_loads(model, ws, dcm_BS, xdot[:, 12 + n:12 + 2 * n], external)
             out["F_hinge_S"] = np.ascontiguousarray(F_S[:, sel])
             out["L_hinge_S"] = np.ascontiguousarray(L_S[:, sel])
