@@ -14,9 +14,11 @@
    flight-software callback (``run(..., fsw=, period=0.1)``), against the
    same controller compiled and sampled at 10 Hz (the same motion without
    the Python loop: the issue's "at most 2x the run without it") and against
-   the panel with no controller at all; and a 10 Hz callback that returns a
-   constant command, the loop's own cost per call without a control law's
-   (the MRP PD's NumPy arithmetic is most of the Python controller's cost).
+   the panel with no controller at all; a 10 Hz callback that returns a
+   constant command, the loop's own cost per call without a control law's;
+   and the same MRP PD written as a user minding its cost writes a 10 Hz law
+   (``torque_floats``: plain floats, L_B a tuple; "python-fsw-10Hz" calls the
+   runtime's ``torque``, which returns an array).
 
     python -m benchmarks.interface_cost                # the timed figures (about 4 min)
     python -m benchmarks.interface_cost --quick        # a few seconds, to check it works
@@ -50,7 +52,7 @@ import numpy as np
 
 from kanechain.scenario import HubState, Scenario, Simulation
 from kanechain.scenario.body_loads import BodyLoad
-from kanechain.scenario.controller import torque
+from kanechain.scenario.controller import torque, torque_floats
 from kanechain.scenario.inputs import Linear
 from kanechain.scenario.loader import load
 from kanechain.scenario.outputs import Output
@@ -102,8 +104,10 @@ def loads_group(duration: float) -> dict:
 def paper_panel(duration: float, mode: str):
     """(scenario, fsw callback or None, period): mode "none" (no controller),
     "compiled" (its MRP PD sampled at 10 Hz in the loop), "python" (the same
-    law as a 10 Hz Python callback) or "constant" (a 10 Hz callback returning
-    one constant hub torque: the loop without a law)."""
+    law as a 10 Hz Python callback, through the runtime's NumPy ``torque``),
+    "floats" (the same law as a user minding its cost writes it: plain floats,
+    a tuple for L_B) or "constant" (a 10 Hz callback returning one constant hub
+    torque: the loop without a law)."""
     sc = load(SCENARIOS / "flexible_panel.toml")
     sim = dataclasses.replace(sc.simulation, duration=duration)
     ctrl = sc.controller
@@ -118,6 +122,8 @@ def paper_panel(duration: float, mode: str):
     def fsw(t, state):
         if mode == "constant":
             return held
+        if mode == "floats":
+            return Command(L_B=torque_floats(state.sigma_BN, state.omega_BN_B, sigma_RN, K, P))
         return Command(L_B=torque(state.sigma_BN, state.omega_BN_B, sigma_RN, K, P))
 
     return dataclasses.replace(sc, simulation=sim, controller=None), fsw, 0.1
@@ -127,7 +133,8 @@ def fsw_group(duration: float) -> dict:
     return {"compiled-controller-10Hz": lambda: paper_panel(duration, "compiled"),
             "no-controller": lambda: paper_panel(duration, "none"),
             "python-fsw-10Hz": lambda: paper_panel(duration, "python"),
-            "python-fsw-10Hz-constant-command": lambda: paper_panel(duration, "constant")}
+            "python-fsw-10Hz-constant-command": lambda: paper_panel(duration, "constant"),
+            "python-fsw-10Hz-floats": lambda: paper_panel(duration, "floats")}
 
 
 GROUPS = {"outputs-64": outputs_group, "loads-64": loads_group, "fsw-panel": fsw_group}
@@ -158,12 +165,13 @@ def check(group: str) -> str:
         return f"the loads move the panel; commanded vs constant load {err:.1e} rad"
     sc, _, _ = paper_panel(20.0, "compiled")
     builtin = run(sc)
-    sc, fsw, period = paper_panel(20.0, "python")
-    python = run(sc, fsw=fsw, period=period)
-    err = np.abs(python.sigma_BN - builtin.sigma_BN).max()
-    if not err < 1e-9:
-        raise RuntimeError(f"the Python controller departs from the compiled one by {err}")
-    return f"Python vs compiled controller {err:.1e}"
+    errs = []
+    for mode in ("python", "floats"):
+        sc, fsw, period = paper_panel(20.0, mode)
+        errs.append(np.abs(run(sc, fsw=fsw, period=period).sigma_BN - builtin.sigma_BN).max())
+        if not errs[-1] < 1e-9:
+            raise RuntimeError(f"the Python controller ({mode}) departs from the compiled one by {errs[-1]}")
+    return f"Python vs compiled controller {errs[0]:.1e} (NumPy torque), {errs[1]:.1e} (floats)"
 
 
 def time_group(group: str, rounds: int, quick: bool) -> dict:

@@ -128,3 +128,87 @@ def test_example_script_runs(tmp_path, capsys):
     assert (tmp_path / "fsw_joint_tracking.png").stat().st_size > 0
     errors = [float(line.split()[-2]) for line in capsys.readouterr().out.splitlines() if "deg" in line]
     assert len(errors) == 4 and max(errors) < 1e-3
+
+
+# ---- the compiled call path: the same run as the Python schedule, commands of any form ----------
+
+@pytest.mark.parametrize("integrator", ["rk4", "dopri5"])
+def test_compiled_call_path_equals_the_python_schedule(integrator):
+    """Without a progress callback the loop goes from call to call in C
+    (``Simulator.advance_fsw``); with one, every call comes back to Python's
+    schedule (``Pauses.arm``/``act``).  With lock events on a call time and
+    between calls, and commands of every kind, both runs are bit-identical."""
+    sc = random_scenario(34, (3,), gravity=False, duration=0.5, dt=1e-3, output_dt=0.01, spring=False,
+                         integrator=integrator)
+    names = sc.model.dof_names
+    events = (LockEvent(names[1], 0.2, True), LockEvent(names[1], 0.33, False), LockEvent(names[2], 0.45, True))
+    sc = dataclasses.replace(sc, inputs=Inputs(events=events))
+
+    def fsw(t, state):
+        k = int(round(t / 0.05))
+        L = (0.3 * np.sin(t), -0.2, 0.1 * k)
+        forms = [Command(L_B=L), Command(L_B=list(L), u=np.arange(3.0) * t),
+                 Command(L_B=np.array(L, dtype=np.float32)), {"F_N": L, "u": {names[0]: t}},
+                 Command(F_N=np.array(L).reshape(1, 3), u=[1, 0, k]), None]
+        return forms[k % len(forms)]
+
+    fast = run(sc, fsw=fsw, period=0.05)
+    slow = run(sc, fsw=fsw, period=0.05, progress=lambda *a: None)
+    for key in ("sigma_BN", "omega_BN_B", "theta", "theta_dot", "u_command"):
+        assert np.array_equal(getattr(fast, key), getattr(slow, key)), key
+    for key in ("L_ext_B", "F_ext_N", "locked"):
+        assert np.array_equal(fast.extra[key], slow.extra[key]), key
+    assert fast.extra["locked"][-1, 2] and not fast.extra["locked"][-1, 1]
+    assert np.abs(fast.extra["L_ext_B"]).max() > 0.1 and np.abs(fast.extra["F_ext_N"]).max() > 0.1
+
+
+def test_command_forms_are_read_alike():
+    """L_B as a tuple, a list, a float64 array, an int list, a float32 array and a
+    (1, 3) array: the same run (the first ones read in C, the others by NumPy)."""
+    sc = random_scenario(35, (2,), gravity=False, duration=0.2, dt=1e-3, output_dt=0.01)
+    runs = [run(sc, fsw=lambda t, s, f=f: Command(L_B=f([1, 0, 2])), period=0.01)
+            for f in (tuple, list, lambda v: np.array(v, float), lambda v: v,
+                      lambda v: np.array(v, np.float32), lambda v: np.array([v], float))]
+    for tr in runs[1:]:
+        assert np.array_equal(tr.omega_BN_B, runs[0].omega_BN_B)
+    assert np.array_equal(runs[0].extra["L_ext_B"][-1], [1.0, 0.0, 2.0])
+
+
+def test_the_state_of_a_call_is_its_own():
+    """The arrays a call gets are that call's state: kept until the end of the
+    run, each equals the trajectory at its time (the next calls do not change it)."""
+    sc = random_scenario(36, (2,), gravity=False, duration=0.3, dt=1e-3, output_dt=0.05)
+    kept = []
+    tr = run(sc, fsw=lambda t, s: kept.append(s), period=0.05)
+    assert len(kept) == 6
+    for s in kept:
+        k = int(np.flatnonzero(np.isclose(tr.t, s.t))[0])
+        assert np.array_equal(s.theta, tr.theta[k]) and np.array_equal(s.sigma_BN, tr.sigma_BN[k])
+        assert np.array_equal(s.omega_BN_B, tr.omega_BN_B[k]) and np.array_equal(s.theta_dot, tr.theta_dot[k])
+        assert s.locked.dtype == bool and not s.locked.any() and s.dof_names == sc.model.dof_names
+    assert len({s.t for s in kept}) == 6
+
+
+def test_bad_command_values_are_one_clear_line():
+    sc = random_scenario(37, (2,), gravity=False, duration=0.05, dt=1e-3)
+    for cmd, match in ((Command(L_B=(1.0, 2.0)), r"fsw.L_B: expected 3 numbers, got 2"),
+                       (Command(F_N=np.zeros(4)), r"fsw.F_N: expected 3 numbers, got 4"),
+                       (Command(u=[1.0, 2.0, 3.0]), r"fsw.u: expected 2 motor torques, got 3"),
+                       ("torque", r"fsw: the callback returned str, not a Command, dict or None")):
+        with pytest.raises(ModelError, match=match) as info:
+            run(sc, fsw=lambda t, s, c=cmd: c, period=0.01)
+        assert "\n" not in str(info.value)
+
+
+def test_command_and_state_values():
+    import pickle
+    c = Command(L_B=(1.0, 2.0, 3.0), locked={"a": True})
+    assert c == Command(L_B=(1.0, 2.0, 3.0), locked={"a": True}) and c != Command(L_B=(1.0, 2.0, 3.0))
+    assert pickle.loads(pickle.dumps(c)) == c and repr(c) == "Command(L_B=(1.0, 2.0, 3.0), locked={'a': True})"
+    with pytest.raises(AttributeError):
+        c.L_B = None
+    from kanechain.simulation.fsw import FswState
+    s = FswState(1.5, [1, 2, 3], [4, 5, 6], [0.1, 0.2, 0.3], [0, 0, 1], [0.5, 0.6], [0.7, 0.8], ("a", "b"),
+                 [False, True], {"w.speed": 0.8})
+    assert s.t == 1.5 and np.array_equal(s.theta_dot, [0.7, 0.8]) and np.array_equal(s.locked, [False, True])
+    assert np.array_equal(s.omega_BN_B, [0, 0, 1]) and s.outputs["w.speed"] == 0.8

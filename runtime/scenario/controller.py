@@ -97,21 +97,51 @@ def mrp_shadow(s: np.ndarray) -> np.ndarray:
     return -s / float(s @ s)
 
 
+# The relative attitude and the torque in plain floats: a flight-software callback
+# evaluates them once per call, where NumPy costs about a microsecond per operation
+# on 3-vectors (np.cross alone several) and floats a few tens of nanoseconds.
+
+def _floats3(v) -> list:
+    """The numbers of a 3-vector as Python numbers (the callers unpack three)."""
+    return v.tolist() if type(v) is np.ndarray else np.asarray(v, dtype=float).tolist()
+
+
+def _mrp_subtract(b: tuple, r: tuple) -> tuple[float, float, float]:
+    """mrp_subtract on 3-tuples of floats."""
+    b0, b1, b2 = b
+    r0, r1, r2 = r
+    rr = r0 * r0 + r1 * r1 + r2 * r2
+    bb, rb = b0 * b0 + b1 * b1 + b2 * b2, r0 * b0 + r1 * b1 + r2 * b2
+    den = 1.0 + rr * bb + 2.0 * rb
+    if abs(den) < 0.1:                    # the shadow set of sigma_BN
+        b0, b1, b2 = -b0 / bb, -b1 / bb, -b2 / bb
+        bb, rb = b0 * b0 + b1 * b1 + b2 * b2, r0 * b0 + r1 * b1 + r2 * b2
+        den = 1.0 + rr * bb + 2.0 * rb
+    p, q = 1.0 - rr, 1.0 - bb
+    o0 = (p * b0 - q * r0 + 2.0 * (b1 * r2 - b2 * r1)) / den
+    o1 = (p * b1 - q * r1 + 2.0 * (b2 * r0 - b0 * r2)) / den
+    o2 = (p * b2 - q * r2 + 2.0 * (b0 * r1 - b1 * r0)) / den
+    oo = o0 * o0 + o1 * o1 + o2 * o2
+    if oo > 1.0:
+        return -o0 / oo, -o1 / oo, -o2 / oo
+    return o0, o1, o2
+
+
 def mrp_subtract(sigma_BN: np.ndarray, sigma_RN: np.ndarray) -> np.ndarray:
     """sigma_BR from sigma_BN and sigma_RN, the short rotation (|sigma_BR| <= 1).
     Near a 360 deg relative rotation the closed form's denominator vanishes;
     the shadow set of sigma_BN describes the same attitude without that."""
-    b, r = np.asarray(sigma_BN, float), np.asarray(sigma_RN, float)
-    den = 1.0 + (r @ r) * (b @ b) + 2.0 * (r @ b)
-    if abs(den) < 0.1:
-        b = mrp_shadow(b)
-        den = 1.0 + (r @ r) * (b @ b) + 2.0 * (r @ b)
-    out = ((1.0 - r @ r) * b - (1.0 - b @ b) * r + 2.0 * np.cross(b, r)) / den
-    if out @ out > 1.0:
-        out = mrp_shadow(out)
-    return out
+    return np.array(_mrp_subtract(_floats3(sigma_BN), _floats3(sigma_RN)))
+
+
+def torque_floats(sigma_BN, omega_BN_B, sigma_RN, K: float, P: float) -> tuple[float, float, float]:
+    """L_B = -K sigma_BR - P omega_BR as three floats (``torque`` without the array)."""
+    K, P = float(K), float(P)
+    s0, s1, s2 = _mrp_subtract(_floats3(sigma_BN), _floats3(sigma_RN))
+    w0, w1, w2 = _floats3(omega_BN_B)
+    return -K * s0 - P * w0, -K * s1 - P * w1, -K * s2 - P * w2
 
 
 def torque(sigma_BN, omega_BN_B, sigma_RN, K: float, P: float) -> np.ndarray:
     """L_B = -K sigma_BR - P omega_BR."""
-    return -K * mrp_subtract(sigma_BN, sigma_RN) - P * np.asarray(omega_BN_B, float)
+    return np.array(torque_floats(sigma_BN, omega_BN_B, sigma_RN, K, P))

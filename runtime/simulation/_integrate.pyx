@@ -7,9 +7,14 @@ that a ``Kernel`` packs; this object keeps both and every array the loop reads
 or writes alive, and releases the GIL while it integrates.
 """
 
+from cpython.buffer cimport PyBUF_FORMAT, PyBUF_STRIDES, PyBuffer_Release, PyObject_GetBuffer
+from cpython.float cimport PyFloat_AsDouble, PyFloat_Check
+from cpython.long cimport PyLong_Check
 from cpython.mem cimport PyMem_Calloc, PyMem_Free
 from cpython.pycapsule cimport PyCapsule_GetPointer
+from libc.math cimport lround
 from libc.stdint cimport uintptr_t
+from libc.string cimport memcpy
 from posix.time cimport clock_gettime, timespec, CLOCK_MONOTONIC
 
 import numpy as np
@@ -188,6 +193,133 @@ cdef void _piecewise(kc_piecewise *pw, object packed, list keep) except *:
     pw.coef = &cv[0]
 
 
+# -- flight software: what a callback gets and returns --------------------------
+#
+# Extension types rather than dataclasses: the loop makes one FswState per call
+# and reads one Command per call, and a frozen dataclass alone costs about as
+# much as a quarter of an RK4 step of the paper's panel to build (its fields go
+# through object.__setattr__); these are built and read in C.
+
+cdef class Command:
+    """Held until the next call.  ``u``: motor torque per hinge (an array of
+    n_total, or {dof name: value} changing only those), added to u_motor and
+    its profile; ``L_B``: torque about B (B components); ``F_N``: force at B
+    (N components); ``locked``: {dof name: bool} to lock or unlock hinges;
+    ``loads``: {load name: {"F": 3 numbers, "L": 3 numbers}} (either or
+    both), the held command of a scenario's load on a body (``[[load]]``),
+    in that load's components, added to its constant and profile.  Fields
+    are read-only."""
+
+    cdef readonly object u, L_B, F_N, locked, loads
+
+    def __init__(self, u=None, L_B=None, F_N=None, locked=None, loads=None):
+        self.u, self.L_B, self.F_N, self.locked, self.loads = u, L_B, F_N, locked, loads
+
+    def _fields(self):
+        return (self.u, self.L_B, self.F_N, self.locked, self.loads)
+
+    def __repr__(self):
+        given = [f"{k}={v!r}" for k, v in zip(("u", "L_B", "F_N", "locked", "loads"), self._fields())
+                 if v is not None]
+        return f"Command({', '.join(given)})"
+
+    def __eq__(self, other):
+        if type(other) is not Command:
+            return NotImplemented
+        return self._fields() == (<Command> other)._fields()
+
+    def __reduce__(self):
+        return Command, self._fields()
+
+
+cdef object _empty = np.empty
+cdef object _ndarray = np.ndarray
+
+
+cdef class FswState:
+    """What the flight software sees at time t: ``t``, ``r_BN_N``, ``v_BN_N``,
+    ``sigma_BN``, ``omega_BN_B``, ``theta``, ``theta_dot`` (arrays), ``dof_names``,
+    ``locked`` (bool per hinge) and ``outputs`` (the component outputs of the
+    scenario's [output], one value per key).  The arrays are this call's own
+    copy of the state (a later call leaves them as they were); read-only fields."""
+
+    cdef readonly double t
+    cdef readonly object dof_names, outputs
+    cdef object _x          # the state at the call, then the locked flags (0.0 / 1.0)
+    cdef int _n
+
+    def __init__(self, t, r_BN_N, v_BN_N, sigma_BN, omega_BN_B, theta, theta_dot, dof_names, locked,
+                 outputs):
+        parts = [np.asarray(v, dtype=float).reshape(-1) for v in
+                 (r_BN_N, v_BN_N, sigma_BN, omega_BN_B, theta, theta_dot, locked)]
+        self.t, self.dof_names, self.outputs = t, dof_names, outputs
+        self._n = parts[4].shape[0]
+        self._x = np.concatenate(parts)
+
+    @property
+    def r_BN_N(self):
+        return self._x[0:3]
+
+    @property
+    def v_BN_N(self):
+        return self._x[3:6]
+
+    @property
+    def sigma_BN(self):
+        return self._x[6:9]
+
+    @property
+    def omega_BN_B(self):
+        return self._x[9:12]
+
+    @property
+    def theta(self):
+        return self._x[12:12 + self._n]
+
+    @property
+    def theta_dot(self):
+        return self._x[12 + self._n:12 + 2 * self._n]
+
+    @property
+    def locked(self):
+        return self._x[12 + 2 * self._n:] != 0.0
+
+    def __repr__(self):
+        return f"FswState(t={self.t!r}, ...)"
+
+
+cdef bint _read_vector(object v, double *out, Py_ssize_t n) except -1:
+    """The n numbers of a tuple or list of Python numbers, or of a 1-D float64
+    array, into out; False (out unspecified) for anything else, which the
+    Python reading of a command (``simulation.fsw``) then converts or rejects
+    with its one-line error."""
+    cdef Py_buffer view
+    cdef Py_ssize_t i
+    cdef object item
+    cdef bint ok
+    if type(v) is tuple or type(v) is list:
+        if len(v) != n:
+            return False
+        for i in range(n):
+            item = v[i]
+            if PyFloat_Check(item) or PyLong_Check(item):
+                out[i] = PyFloat_AsDouble(item)
+            else:
+                return False
+        return True
+    if type(v) is not _ndarray:
+        return False
+    PyObject_GetBuffer(v, &view, PyBUF_STRIDES | PyBUF_FORMAT)
+    try:
+        ok = (view.ndim == 1 and view.shape[0] == n and view.itemsize == 8 and view.strides[0] == 8
+              and view.format != NULL and view.format[0] == b'd' and view.format[1] == 0)
+        if ok:
+            memcpy(out, view.buf, n * sizeof(double))
+    finally:
+        PyBuffer_Release(&view)
+    return ok
+
+
 cdef class Simulator:
     cdef kc_sim s
     cdef kc_model model         # the kernel's model, with locked flags of our own
@@ -200,6 +332,11 @@ cdef class Simulator:
     cdef int[::1] _stribeck
     cdef kc_body_load *_loads       # n_loads (at least one), PyMem_Calloc'd
     cdef public int nx, n_total, n_loads
+    # flight software (fsw_setup): the callback, what its FswState carries, the Python
+    # reading of a command the fast path leaves alone, and a buffer for motor commands
+    cdef object _fsw, _fsw_names, _fsw_outputs, _fsw_slow
+    cdef double[::1] _fsw_u
+    cdef readonly long fsw_calls
 
     def __cinit__(self, kernel, capsule, *, k, c, u_motor, rate_bias, seg_start, seg_t0,
                   seg_coef, act, double mu, L_B, F_N, int controller, double K, double P, sigma_RN,
@@ -416,6 +553,99 @@ cdef class Simulator:
         time t (dopri5); 0 clears the pause."""
         self.s.pause_step = step
         self.s.t_pause = t
+
+    # -- the flight-software call path (simulation.fsw) ------------------------
+    #
+    # One call: the state is copied once into a fresh array that the FswState
+    # hands out as views, the callback runs, and a Command of numbers (tuples,
+    # lists or float64 arrays of the right length) goes straight into the held
+    # commands; anything else (dicts, locks, loads, other array types, errors)
+    # goes to the Python reading, which converts or rejects it.  Between calls
+    # the loop integrates in C without returning to Python (advance_fsw).
+
+    def fsw_setup(self, fsw, dof_names, outputs, slow_apply):
+        """``fsw(t, state)`` the callback; ``outputs(sm, x)`` the component outputs at the
+        current time (or None); ``slow_apply(command)`` applies what the fast path does not."""
+        self._fsw, self._fsw_names, self._fsw_outputs, self._fsw_slow = fsw, tuple(dof_names), outputs, slow_apply
+        self._fsw_u = np.zeros(max(self.n_total, 1))
+        self.fsw_calls = 0
+
+    def fsw_call(self):
+        """One flight-software call at the current time, its command applied and held."""
+        self._fsw_call()
+
+    cdef int _fsw_call(self) except -1:
+        cdef int nx = self.nx, n = self.n_total, i
+        cdef Py_buffer view
+        snap = _empty(nx + n)
+        PyObject_GetBuffer(snap, &view, PyBUF_STRIDES)
+        cdef double *p = <double *> view.buf
+        memcpy(p, self.s.x, nx * sizeof(double))
+        for i in range(n):
+            p[nx + i] = self.model.locked[i]
+        PyBuffer_Release(&view)
+        cdef FswState state = FswState.__new__(FswState)
+        state.t = self.s.t
+        state._x = snap
+        state._n = n
+        state.dof_names = self._fsw_names
+        state.outputs = {} if self._fsw_outputs is None else self._fsw_outputs(self, snap[:nx])
+        cmd = self._fsw(self.s.t, state)
+        self.fsw_calls += 1
+        if cmd is not None and not self._fsw_apply(cmd):
+            self._fsw_slow(cmd)
+        kc_sim_inputs_changed(&self.s)
+        return 0
+
+    cdef bint _fsw_apply(self, object cmd) except -1:
+        """Apply a Command of u, L_B and F_N given as numbers; False (nothing changed) otherwise."""
+        if type(cmd) is not Command:
+            return False
+        cdef Command c = <Command> cmd
+        if c.locked is not None or c.loads is not None:
+            return False
+        cdef double L[3]
+        cdef double F[3]
+        cdef int n = self.n_total
+        if c.u is not None and not _read_vector(c.u, &self._fsw_u[0], n):
+            return False
+        if c.L_B is not None and not _read_vector(c.L_B, L, 3):
+            return False
+        if c.F_N is not None and not _read_vector(c.F_N, F, 3):
+            return False
+        if c.u is not None:
+            memcpy(self.s.in_.u_cmd, &self._fsw_u[0], n * sizeof(double))
+        if c.L_B is not None:
+            memcpy(self.s.in_.L_cmd, L, 3 * sizeof(double))
+        if c.F_N is not None:
+            memcpy(self.s.in_.F_cmd, F, 3 * sizeof(double))
+        return True
+
+    def advance_fsw(self, double period, double t_limit, bint final, double tol):
+        """Integrate, calling the flight software at fsw_calls * period (landing on it: the
+        step count with rk4, the time otherwise), while that is before t_limit - tol;
+        then stop there (PAUSED: the caller's pause, an event) or, when ``final``,
+        integrate to the end.  DONE, PAUSED or an error status."""
+        cdef int rc
+        cdef double tk
+        while True:
+            tk = self.fsw_calls * period
+            if tk >= t_limit - tol:
+                if not final:
+                    return KC_PAUSED
+                self.s.pause_step = 0
+                self.s.t_pause = 0.0
+            elif self.s.method == KC_RK4:
+                self.s.pause_step = lround(tk / self.s.dt)
+                self.s.t_pause = 0.0
+            else:
+                self.s.pause_step = 0
+                self.s.t_pause = tk
+            with nogil:
+                rc = kc_sim_advance(&self.s, 0)
+            if rc != KC_PAUSED:
+                return rc
+            self._fsw_call()
 
     def set_commands(self, u=None, L_B=None, F_N=None):
         """Held commands from now on: motor torque per hinge (added to u_motor and

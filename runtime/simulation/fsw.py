@@ -14,50 +14,22 @@ that zeroes its rate is found from the loop's own derivative (the response
 of the accelerations to a unit torque at that hinge, which is the column of
 the inverse mass matrix), and every rate jumps by that response times the
 impulse.  Being internal, the impulse leaves total momentum unchanged.
+
+The call itself, ``FswState`` and ``Command`` are the compiled loop's
+(``_integrate.pyx``): a Command of numbers is read there; this module reads
+the rest (dicts, hinge names, locks, loads) and keeps the schedule.  Without
+a progress callback the loop runs from one call to the next in C and comes
+back here only at lock events and the end.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..derivation.model import ModelError
 from ..scenario import MULTIPLE_TOL, steps_in
+from ._integrate import Command, FswState
 from .outputs import body_states, component_outputs, frames_rows, workspace_rows
-
-
-@dataclass(frozen=True)
-class FswState:
-    """What the flight software sees at time t (arrays are copies)."""
-
-    t: float
-    r_BN_N: np.ndarray
-    v_BN_N: np.ndarray
-    sigma_BN: np.ndarray
-    omega_BN_B: np.ndarray
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    dof_names: tuple
-    locked: np.ndarray
-    outputs: dict           # component outputs of the scenario's [output], one row each
-
-
-@dataclass(frozen=True)
-class Command:
-    """Held until the next call.  ``u``: motor torque per hinge (an array of
-    n_total, or {dof name: value} changing only those), added to u_motor and
-    its profile; ``L_B``: torque about B (B components); ``F_N``: force at B
-    (N components); ``locked``: {dof name: bool} to lock or unlock hinges;
-    ``loads``: {load name: {"F": 3 numbers, "L": 3 numbers}} (either or
-    both), the held command of a scenario's load on a body (``[[load]]``),
-    in that load's components, added to its constant and profile."""
-
-    u: object = None
-    L_B: object = None
-    F_N: object = None
-    locked: dict | None = None
-    loads: dict | None = None
 
 
 def lock(sm, i: int) -> None:
@@ -105,26 +77,37 @@ class Pauses:
             if self.rk4 and steps_in(period, sim.dt) is None:
                 raise ModelError("period", f"{period} is not a multiple of dt = {sim.dt}")
             self.period = float(period)
-        self.calls = 0                       # flight-software calls made
+        self.tol = MULTIPLE_TOL * max(1.0, self.duration)
         self.outputs = None
         if fsw is not None and scenario.output is not None:
             self.outputs = _row_outputs(scenario)
 
     def begin(self, sm) -> None:
         if self.fsw is not None:
-            self._call(sm)
+            sm.fsw_setup(self.fsw, self.names, self.outputs, lambda cmd: self._apply_any(sm, cmd))
+            sm.fsw_call()
 
-    def _next_time(self, t: float) -> float | None:
-        tol = MULTIPLE_TOL * max(1.0, self.duration)
-        times = [ev.t for ev in self.events if ev.t > t + tol]
+    def _next_event(self, t: float) -> float | None:
+        times = [ev.t for ev in self.events if ev.t > t + self.tol]
+        return min(times) if times else None
+
+    def _next_time(self, sm) -> float | None:
+        times = [t for t in (self._next_event(sm.t),) if t is not None]
         if self.period is not None:
-            tk = self.calls * self.period
-            if tk < self.duration - tol:
+            tk = sm.fsw_calls * self.period
+            if tk < self.duration - self.tol:
                 times.append(tk)
         return min(times) if times else None
 
+    def calls_until_event(self, sm) -> int:
+        """The flight-software calls up to the next lock event, in the compiled loop;
+        PAUSED before the event (``arm`` and ``act`` take it), else DONE or an error."""
+        t_event = self._next_event(sm.t)
+        final = t_event is None or t_event >= self.duration - self.tol
+        return sm.advance_fsw(self.period, self.duration if final else t_event, final, self.tol)
+
     def arm(self, sm) -> None:
-        t_next = self._next_time(sm.t)
+        t_next = self._next_time(sm)
         if t_next is None:
             sm.pause_at(0, 0.0)
         elif self.rk4:
@@ -134,28 +117,19 @@ class Pauses:
 
     def act(self, sm) -> None:
         t = sm.t
-        tol = MULTIPLE_TOL * max(1.0, self.duration)
         changed = False
-        while self.events and self.events[0].t <= t + tol:
+        while self.events and self.events[0].t <= t + self.tol:
             ev = self.events.pop(0)
             (lock if ev.locked else unlock)(sm, self.index[ev.dof])
             changed = True
-        if self.period is not None and self.calls * self.period <= t + tol:
-            self._call(sm)
+        if self.period is not None and sm.fsw_calls * self.period <= t + self.tol:
+            sm.fsw_call()
         elif changed:
             sm.inputs_changed()
 
-    def _call(self, sm) -> None:
-        x = sm.x
-        n = sm.n_total
-        outputs = self.outputs(sm, x) if self.outputs is not None else {}
-        state = FswState(sm.t, x[0:3], x[3:6], x[6:9], x[9:12], x[12:12 + n], x[12 + n:12 + 2 * n],
-                         self.names, sm.locked[:n].astype(bool), outputs)
-        cmd = self.fsw(sm.t, state)
-        self.calls += 1
-        if cmd is not None:
-            self._apply(sm, cmd if isinstance(cmd, Command) else _command(cmd))
-        sm.inputs_changed()
+    def _apply_any(self, sm, cmd) -> None:
+        """What the compiled call path leaves to Python: a dict, names, locks, loads."""
+        self._apply(sm, cmd if isinstance(cmd, Command) else _command(cmd))
 
     def _apply(self, sm, cmd: Command) -> None:
         n = sm.n_total
@@ -222,3 +196,6 @@ def _row_outputs(scenario):
         return {key: value[0] for key, value in rows.items()}
 
     return at
+
+
+__all__ = ["Command", "FswState", "Pauses", "lock", "unlock"]

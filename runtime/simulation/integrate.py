@@ -175,6 +175,10 @@ def run(scenario: Scenario, progress=None, solver: str = "recursive", fsw=None,
         pauses.begin(sm)
         rc = PAUSED
     while rc == PAUSED:
+        if fsw is not None and progress is None:   # from call to call in C, up to an event
+            rc = pauses.calls_until_event(sm)
+            if rc != PAUSED:
+                break
         pauses.arm(sm)
         rc = _advance(sm, progress, start)
         if rc == PAUSED:
