@@ -212,3 +212,21 @@ def test_command_and_state_values():
                  [False, True], {"w.speed": 0.8})
     assert s.t == 1.5 and np.array_equal(s.theta_dot, [0.7, 0.8]) and np.array_equal(s.locked, [False, True])
     assert np.array_equal(s.omega_BN_B, [0, 0, 1]) and s.outputs["w.speed"] == 0.8
+
+
+def test_a_run_with_flight_software_leaves_no_reference_cycle():
+    """The simulator (its output arrays) is freed when the run returns, not at
+    the garbage collector's next full pass: no reference cycle through the
+    callbacks it holds (a Monte Carlo worker runs thousands)."""
+    import gc
+    from kanechain.simulation._integrate import Simulator
+    sc = random_scenario(38, (2,), gravity=False, duration=0.05, dt=1e-3)
+    gc.collect()
+    gc.disable()
+    try:
+        before = sum(isinstance(o, Simulator) for o in gc.get_objects())
+        run(sc, fsw=lambda t, s: {"u": {sc.model.dof_names[0]: 1.0}}, period=0.01)
+        after = sum(isinstance(o, Simulator) for o in gc.get_objects())
+    finally:
+        gc.enable()
+    assert after == before

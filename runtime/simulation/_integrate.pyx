@@ -565,7 +565,8 @@ cdef class Simulator:
 
     def fsw_setup(self, fsw, dof_names, outputs, slow_apply):
         """``fsw(t, state)`` the callback; ``outputs(sm, x)`` the component outputs at the
-        current time (or None); ``slow_apply(command)`` applies what the fast path does not."""
+        current time (or None); ``slow_apply(sm, command)`` applies what the fast path does not
+        (given this simulator at each call: kept here, it would make a reference cycle)."""
         self._fsw, self._fsw_names, self._fsw_outputs, self._fsw_slow = fsw, tuple(dof_names), outputs, slow_apply
         self._fsw_u = np.zeros(max(self.n_total, 1))
         self.fsw_calls = 0
@@ -593,7 +594,7 @@ cdef class Simulator:
         cmd = self._fsw(self.s.t, state)
         self.fsw_calls += 1
         if cmd is not None and not self._fsw_apply(cmd):
-            self._fsw_slow(cmd)
+            self._fsw_slow(self, cmd)
         kc_sim_inputs_changed(&self.s)
         return 0
 

@@ -84,7 +84,7 @@ class Pauses:
 
     def begin(self, sm) -> None:
         if self.fsw is not None:
-            sm.fsw_setup(self.fsw, self.names, self.outputs, lambda cmd: self._apply_any(sm, cmd))
+            sm.fsw_setup(self.fsw, self.names, self.outputs, self._apply_any)
             sm.fsw_call()
 
     def _next_event(self, t: float) -> float | None:
