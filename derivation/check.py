@@ -23,8 +23,11 @@ linearize the generated kernel's exact Jacobian (kc_jacobian: the accelerations
           with respect to omega_BN_B, theta, theta_dot, F_B, L_B, u) against
           sympy.physics.mechanics' own linearization of the Kane model
           (KanesMethod.to_linearizer, linearization.py) at a random general
-          model and state; residual max|kernel - SymPy| / max|SymPy|, passes
-          at <= 1e-12.  One point per N: SymPy's linearization takes minutes.
+          model and non-equilibrium state, one or more chains of N <= 3 in
+          all; residual: the largest over the six column blocks of
+          max|kernel - SymPy| / max|SymPy| in that block (so a small block,
+          d/d theta say, cannot hide under a large one), passes at <= 1e-12.
+          One point per chain signature: SymPy takes minutes at N = 3.
 
 Exit status is nonzero if any row fails.  `--quick` stops the numeric rows
 at N = 3.
@@ -49,6 +52,8 @@ from .polys import PolyContext, nonzero_terms
 from .samples import random_model, random_state
 
 NUMERIC_TOL = 1e-12
+# chain signatures of the "linearize" rows, N <= 3 in all
+LINEARIZE = ((1,), (1, 1))
 REFUTE_MIN = 1e-3
 POINTS = 20
 
@@ -444,15 +449,23 @@ def refute_rows(n: int = 3, points: int = 5, seed: int = 777) -> list[Row]:
 EQ_W, METHOD_W = 46, 26
 
 
+def jacobian_residual(J_sympy, J) -> float:
+    """The largest over the column blocks (omega, theta, theta_dot, F_B, L_B, u) of
+    max|J - J_sympy| / max|J_sympy| in the block: a small block cannot hide under a large one."""
+    n = (J_sympy.shape[1] - 9) // 3
+    blocks = np.split(np.arange(9 + 3 * n), [3, 3 + n, 3 + 2 * n, 6 + 2 * n, 9 + 2 * n])
+    return max(_rel([J_sympy[:, c]], [J[:, c]]) for c in blocks)
+
+
 def linearize_row(lengths: tuple[int, ...], seed: int = 1313) -> Row:
     """kc_jacobian = KanesMethod's linearization at one random general model and state."""
     rng = np.random.default_rng(seed + sum(lengths))
     model = random_model(rng, lengths)
     st = random_state(rng, model)
     t0 = time.perf_counter()
-    J_sympy = kanes_jacobian(model, st.omega_BN_B, st.theta, st.theta_dot, st.u, st.F_B, st.L_B)
+    _, J_sympy = kanes_jacobian(model, st.omega_BN_B, st.theta, st.theta_dot, st.u, st.F_B, st.L_B)
     _, J = Kernel(model).jacobian(st.omega_BN_B, st.theta, st.theta_dot, st.u, st.F_B, st.L_B)
-    res = _rel([J_sympy], [J])
+    res = jacobian_residual(J_sympy, J)
     name = "Jacobian = KanesMethod.linearize" + (f" {lengths}" if len(lengths) > 1 else "")
     return Row(name, sum(lengths), "linearize", res, time.perf_counter() - t0, res <= NUMERIC_TOL)
 
@@ -469,7 +482,7 @@ def _print_row(r: Row, out=sys.stdout) -> None:
 
 
 def run(symbolic_n=(1, 2, 3), general_n=(1,), kanes_n=(1,), numeric_n=(1, 2, 3, 4, 6),
-        numeric_general_n=(1, 2), points=POINTS, refute=True, linearize=((1,),), echo=True) -> list[Row]:
+        numeric_general_n=(1, 2), points=POINTS, refute=True, linearize=LINEARIZE, echo=True) -> list[Row]:
     """All rows; printed as they complete when `echo`."""
     rows: list[Row] = []
     if echo:

@@ -79,8 +79,8 @@ def _sym_inertia(prefix: str) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
     return sp.Matrix([[xx, xy, zx], [xy, yy, yz], [zx, yz, zz]]), (xx, yy, zz, xy, yz, zx)
 
 
-def _sym_vec(prefix: str) -> sp.Matrix:
-    return sp.Matrix([sp.Symbol(f"{prefix}_{a}") for a in AXES])
+def _sym_vec(prefix: str, kind=sp.Symbol) -> sp.Matrix:
+    return sp.Matrix([kind(f"{prefix}_{a}") for a in AXES])
 
 
 @dataclass(frozen=True)
@@ -148,12 +148,9 @@ class KaneModel:
         return self.fr - self.nonMM
 
     def parameter_symbols(self) -> list[sp.Symbol]:
-        """Every model parameter symbol, in a stable order."""
-        out = [self.hub_mass, *_inertia_entries(self.hub_I), *self.hub_r]
-        for b in self.bodies:
-            out += [b.mass, *_inertia_entries(b.I_S), *b.r_ScS, *b.r_SP, *b.s]
-            out += [x for x in b.dcm_S0P if isinstance(x, sp.Symbol)]
-        return out
+        """Every model parameter symbol, in a stable order (numbers where the
+        model was built with ``parameters``)."""
+        return _parameters(self.hub_mass, self.hub_I, self.hub_r, self.bodies)
 
     def load_symbols(self) -> list[sp.Symbol]:
         return [*self.F_B, *self.L_B, *(b.torque for b in self.bodies)]
@@ -163,8 +160,17 @@ def _inertia_entries(I: sp.Matrix) -> tuple:
     return (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[1, 2], I[0, 2])
 
 
-def _make_symbols(chain_lengths, angles, dcm) -> tuple:
+def _parameters(hub_mass, hub_I, hub_r, bodies) -> list:
+    out = [hub_mass, *_inertia_entries(hub_I), *hub_r]
+    for b in bodies:
+        out += [b.mass, *_inertia_entries(b.I_S), *b.r_ScS, *b.r_SP, *b.s]
+        out += [x for x in b.dcm_S0P if isinstance(x, sp.Symbol)]
+    return out
+
+
+def _make_symbols(chain_lengths, angles, dcm, inputs=False) -> tuple:
     n = sum(chain_lengths)
+    torque = dynamicsymbols if inputs else sp.Symbol
     bodies = []
     for k in range(n):
         I_S, _ = _sym_inertia(f"I_{k}")
@@ -178,7 +184,7 @@ def _make_symbols(chain_lengths, angles, dcm) -> tuple:
             mass=sp.Symbol(f"m_{k}"), I_S=I_S, r_ScS=_sym_vec(f"d_{k}"),
             r_SP=_sym_vec(f"rho_{k}"), s=_sym_vec(f"s_{k}"), dcm_S0P=D,
             theta=dynamicsymbols(f"theta_{k}"), speed=dynamicsymbols(f"thd_{k}"),
-            torque=sp.Symbol(f"u_{k}")))
+            torque=torque(f"u_{k}")))
     return tuple(bodies)
 
 
@@ -212,7 +218,8 @@ def _inertia_forces(kins, masses, udots) -> tuple[sp.Matrix, sp.Matrix]:
 
 @functools.lru_cache(maxsize=None)
 def build(chain_lengths: tuple[int, ...], angles: str = "instant", dcm=None,
-          with_kanes_method: bool = False, forces: bool = True) -> KaneModel:
+          with_kanes_method: bool = False, forces: bool = True, parameters: tuple | None = None,
+          inputs: bool = False) -> KaneModel:
     """Kane model of a hub with chains of the given lengths.
 
     angles: "instant" (theta = 0, body frames aligned with B; parameters are
@@ -222,11 +229,25 @@ def build(chain_lengths: tuple[int, ...], angles: str = "instant", dcm=None,
     equations with sympy's KanesMethod (slow beyond n = 2), kept in
     ``kanes_method`` as (mass_matrix, forcing) for the cross-check.
     forces=False stops after the kinematics (mass_matrix and nonMM are None):
-    the general model's symbolic F*_r sums are slow beyond n = 1."""
+    the general model's symbolic F*_r sums are slow beyond n = 1.
+    parameters: numbers for parameter_symbols() (in its order), put in for
+    the symbols before anything is derived (constants, so nothing derived
+    differs but the size of the expressions: what lets KanesMethod and its
+    linearization reach n = 3); the model's parameter fields then hold them.
+    inputs: the loads (F_B, L_B, hinge torques) as dynamicsymbols, the
+    inputs KanesMethod.linearize finds as its r."""
     if angles not in ("instant", "general"):
         raise ValueError(f"angles must be 'instant' or 'general', got {angles!r}")
     chain_lengths = tuple(int(c) for c in chain_lengths)
-    bodies = _make_symbols(chain_lengths, angles, dcm)
+    bodies = _make_symbols(chain_lengths, angles, dcm, inputs)
+    hub_mass = sp.Symbol("m_hub")
+    hub_I, _ = _sym_inertia("I_hub")
+    hub_r = _sym_vec("r_hub")
+    if parameters is not None:
+        put = dict(zip(_parameters(hub_mass, hub_I, hub_r, bodies), map(sp.sympify, parameters), strict=True))
+        hub_mass, hub_I, hub_r = (x.xreplace(put) for x in (hub_mass, hub_I, hub_r))
+        bodies = tuple(BodySymbols(**{f: getattr(b, f).xreplace(put) for f in BodySymbols.__dataclass_fields__})
+                       for b in bodies)
 
     N = ReferenceFrame("N")
     B = ReferenceFrame("B")
@@ -247,15 +268,13 @@ def build(chain_lengths: tuple[int, ...], angles: str = "instant", dcm=None,
     PB = Point("B")
     PB.set_vel(N, _vec(B, v))
 
-    hub_mass = sp.Symbol("m_hub")
-    hub_I, _ = _sym_inertia("I_hub")
-    hub_r = _sym_vec("r_hub")
     Bc = PB.locatenew("Bc", _vec(B, hub_r))
     V, W, acc, alpha, omN = _kinematics(B, Bc, PB, N, B, speeds)
     hub_kin = BodyKinematics(sp.zeros(3, 1), sp.zeros(3, 1), hub_r, hub_I, V, W, acc, alpha, omN)
     rigid = [RigidBody("hub", Bc, B, hub_mass, (inertia(B, *_inertia_entries(hub_I)), Bc))]
-    F_B = _sym_vec("F_B")
-    L_B = _sym_vec("L_B")
+    load = dynamicsymbols if inputs else sp.Symbol
+    F_B = _sym_vec("F_B", load)
+    L_B = _sym_vec("L_B", load)
     loads = [(PB, _vec(B, F_B)), (B, _vec(B, L_B))]
     # Eq. 3 for the external force at B and torque on the hub
     V_B = sp.Matrix.hstack(*[p.to_matrix(B) for p in partial_velocity([PB.vel(N)], list(speeds), N)[0]])

@@ -55,7 +55,7 @@ class PolyContext:
     extra leaves; `unit_axes` are 3-tuples of symbols constrained to the unit
     sphere, `angles` the theta(t) whose cos and sin obey cos^2 + sin^2 = 1."""
 
-    def __init__(self, exprs, extra=(), unit_axes=(), angles=()):
+    def __init__(self, exprs, extra=(), unit_axes=(), angles=(), domain=QQ):
         leaves: set = set(extra)
         for e in exprs:
             _leaves(sp.sympify(e), leaves)
@@ -67,7 +67,7 @@ class PolyContext:
         names = [_name(a) for a in self.atoms]
         if len(set(names)) != len(names):
             raise ValueError("two leaves share a name")
-        self.R, *gens = ring(",".join(names), QQ, lex)
+        self.R, *gens = ring(",".join(names), domain, lex)
         self.gen = dict(zip(self.atoms, gens))
         # lead**2 = rest: cos^2 = 1 - sin^2, s_z^2 = 1 - s_x^2 - s_y^2
         self.rules = ([(self.atoms.index(sp.cos(a)), 1 - self.gen[sp.sin(a)] ** 2) for a in angles]
@@ -91,7 +91,9 @@ class PolyContext:
                 memo[e] = g
                 continue
             if e.is_Number:
-                memo[e] = self.R(QQ.convert(e)) if e.is_Rational else self._fail(e)
+                # an inexact domain (RR) takes Floats, QQ exact numbers only
+                exact = e.is_Rational or not self.R.domain.is_Exact
+                memo[e] = self.R(self.R.domain.convert(e)) if exact else self._fail(e)
                 continue
             if not ready:
                 stack.append((e, True))
@@ -112,6 +114,10 @@ class PolyContext:
             else:
                 self._fail(e)
         return memo[expr]
+
+    def expr(self, p) -> sp.Expr:
+        """The polynomial as a SymPy expression in the original leaves (a sum of monomials)."""
+        return p.as_expr(*self.atoms)
 
     def _fail(self, e):
         raise ValueError(f"not a polynomial in the ring's leaves: {e}")
