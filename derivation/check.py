@@ -24,7 +24,7 @@ linearize the generated kernel's exact Jacobian (kc_jacobian: the accelerations
           sympy.physics.mechanics' own linearization of the Kane model
           (KanesMethod.to_linearizer, linearization.py) at a random general
           model and non-equilibrium state, one or more chains of N <= 3 in
-          all; residual: the largest over the six column blocks of
+          all, one with a massless intermediate body; residual: the largest over the six column blocks of
           max|kernel - SymPy| / max|SymPy| in that block (so a small block,
           d/d theta say, cannot hide under a large one), passes at <= 1e-12.
           One point per chain signature: SymPy takes minutes at N = 3.
@@ -52,8 +52,8 @@ from .polys import PolyContext, nonzero_terms
 from .samples import random_model, random_state
 
 NUMERIC_TOL = 1e-12
-# chain signatures of the "linearize" rows, N <= 3 in all
-LINEARIZE = ((1,), (1, 1))
+# (chain lengths, massless (chain, body) pairs) of the "linearize" rows, N <= 3 in all
+LINEARIZE = (((1,), ()), ((2,), ()), ((1, 1), ()), ((2,), ((0, 0),)), ((1, 1, 1), ()))
 REFUTE_MIN = 1e-3
 POINTS = 20
 
@@ -457,16 +457,18 @@ def jacobian_residual(J_sympy, J) -> float:
     return max(_rel([J_sympy[:, c]], [J[:, c]]) for c in blocks)
 
 
-def linearize_row(lengths: tuple[int, ...], seed: int = 1313) -> Row:
-    """kc_jacobian = KanesMethod's linearization at one random general model and state."""
+def linearize_row(lengths: tuple[int, ...], massless=(), seed: int = 1313) -> Row:
+    """kc_jacobian = KanesMethod's linearization at one random general model and state;
+    ``massless``: (chain, body) pairs of massless, inertialess intermediate bodies."""
     rng = np.random.default_rng(seed + sum(lengths))
-    model = random_model(rng, lengths)
+    model = random_model(rng, lengths, massless=massless)
     st = random_state(rng, model)
     t0 = time.perf_counter()
     _, J_sympy = kanes_jacobian(model, st.omega_BN_B, st.theta, st.theta_dot, st.u, st.F_B, st.L_B)
     _, J = Kernel(model).jacobian(st.omega_BN_B, st.theta, st.theta_dot, st.u, st.F_B, st.L_B)
     res = jacobian_residual(J_sympy, J)
-    name = "Jacobian = KanesMethod.linearize" + (f" {lengths}" if len(lengths) > 1 else "")
+    name = ("Jacobian = KanesMethod.linearize" + (f" {lengths}" if len(lengths) > 1 else "")
+            + (f", {len(massless)} massless" if massless else ""))
     return Row(name, sum(lengths), "linearize", res, time.perf_counter() - t0, res <= NUMERIC_TOL)
 
 
@@ -506,8 +508,8 @@ def run(symbolic_n=(1, 2, 3), general_n=(1,), kanes_n=(1,), numeric_n=(1, 2, 3, 
         add(numeric_rows(n, points))
     if refute:
         add(refute_rows())
-    for lengths in linearize:
-        add([linearize_row(lengths)])
+    for lengths, massless in linearize:
+        add([linearize_row(lengths, massless)])
     return rows
 
 

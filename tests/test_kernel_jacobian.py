@@ -11,10 +11,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from kanechain.derivation import samples
+from kanechain.derivation.model import Hinge
 from kanechain.generated._kernels import Kernel
 from .support.differences import central_jacobian, rel
 from .support.kernel_chain import chain_model, chain_state
 from .support.kernels import SOLVERS, random_model, random_state
+from .support.scenarios import fuse_locked
 
 CASES = [
     ((1,), 0, ()),
@@ -90,3 +93,35 @@ def test_input_columns_are_the_inverse_mass_matrix():
     assert np.linalg.eigvalsh(0.5 * (Minv + Minv.T)).min() > 0
     _, J0 = k.jacobian(np.zeros(3), s["theta"], np.zeros(n))
     assert rel(J0[:, 3 + 2 * n:], Minv) < 1e-13
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_locked_hinges_give_the_fused_models_jacobian(solver):
+    """A locked hinge is a rigid joint: at a random non-equilibrium state the Jacobian of a model
+    with locked hinges (several chains, a massless intermediate body, a locked first body) is, in
+    the free rows and columns, the Jacobian of the same system with every locked body merged into
+    its parent (tests/support/scenarios.fuse_locked, built independently of the kernel), to
+    round-off; the locked rows and the locked motor torques' columns are zero."""
+    rng = np.random.default_rng(1331)
+    model = samples.random_model(rng, (3, 2, 2), massless={(0, 0)}, locked={(0, 1), (1, 0), (2, 1)},
+                                 hinge=lambda rng, body: Hinge(theta=rng.uniform(-np.pi, np.pi)))
+    fused = fuse_locked(model)
+    n, m = model.n_total, fused.n_total
+    locked = np.array([b.hinge.locked for ch in model.chains for b in ch.bodies])
+    free = np.flatnonzero(~locked)
+    assert m == free.size == n - 3
+    s = random_state(rng, n)
+    theta = np.array([b.hinge.theta for ch in model.chains for b in ch.bodies])
+    theta[free] = s["theta"][free]
+    theta_dot = np.where(locked, 0.0, s["theta_dot"])
+    acc, J = Kernel(model, solver).jacobian(s["omega"], theta, theta_dot, s["u"], s["F_B"], s["L_B"])
+    acc_f, J_f = Kernel(fused, solver).jacobian(s["omega"], theta[free], theta_dot[free], s["u"][free],
+                                                s["F_B"], s["L_B"])
+    rows = np.concatenate([np.arange(6), 6 + free])
+    cols = np.concatenate([np.arange(3), 3 + free, 3 + n + free, 3 + 2 * n + np.arange(6), 9 + 2 * n + free])
+    assert rel(acc[rows], acc_f) <= 1e-12
+    blocks = np.split(np.arange(9 + 3 * m), [3, 3 + m, 3 + 2 * m, 6 + 2 * m, 9 + 2 * m])
+    for name, cs in zip(("omega", "theta", "theta_dot", "F_B", "L_B", "u"), blocks):
+        assert rel(J[np.ix_(rows, cols[cs])], J_f[:, cs]) <= 1e-12, f"{solver}: d a / d {name}"
+    assert not J[6 + np.flatnonzero(locked)].any(), "a locked hinge's row is not zero"
+    assert not J[:, 9 + 2 * n + np.flatnonzero(locked)].any(), "a locked hinge's motor torque acts"
