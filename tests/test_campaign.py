@@ -222,7 +222,38 @@ def _driver(args, cwd):
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
 
 
-def _kill_when(proc, out: Path, runs_done: int, victim="driver") -> None:
+def _workers_of(pid: int) -> list[int]:
+    """The pool worker processes of a driver."""
+    children = [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    return [c for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+
+
+def _group(pgid: int) -> dict[int, str]:
+    """The live (not zombie) processes of a process group, with their command lines."""
+    out = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            cmd = (stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except (OSError, IndexError):
+            continue  # ended meanwhile
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            out[int(stat.parent.name)] = cmd
+    return out
+
+
+def _group_after(pgid: int, timeout: float) -> dict[int, str]:
+    """What is left of a process group after ``timeout`` seconds at most."""
+    deadline = time.monotonic() + timeout
+    while (left := _group(pgid)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return left
+
+
+def _kill_when(proc, out: Path, runs_done: int, victim="driver") -> list[int]:
+    """Kill the driver (SIGKILL; it must take every process it started with
+    it) or one of its workers once ``runs_done`` runs are stored; the
+    workers the driver had then."""
     deadline = time.monotonic() + 120
     store = None  # opened once: the folder appears complete (renamed into place)
     while store is None or int(store.done().sum()) < runs_done:
@@ -232,17 +263,18 @@ def _kill_when(proc, out: Path, runs_done: int, victim="driver") -> None:
             store = Store(out)
         time.sleep(0.005)
     if victim == "driver":
+        workers = _workers_of(proc.pid)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        # the orphaned pool workers are ours: end them
-        try:
+        survivors = _group_after(proc.pid, timeout=30)
+        if survivors:  # ours: end them before failing
             os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        assert not survivors, f"outlived their driver: {survivors}"
+        return workers
     else:
-        children = [int(p) for p in Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()]
-        workers = [c for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+        workers = _workers_of(proc.pid)
         os.kill(workers[0], signal.SIGKILL)
+        return workers
 
 
 def _slow_campaign(tmp_path, runs: int, seed: int, per_chunk: int, duration: float = 30.0):
@@ -265,7 +297,8 @@ def test_killed_driver_resumes_to_the_same_out(tmp_path):
     _kill_when(proc, out, 0)  # as soon as the store exists
     assert not Store(out).done().any()
     proc = _driver(["resume", str(out), "--workers", "2", "-q"], tmp_path)
-    _kill_when(proc, out, 5)  # a third of the way
+    # a third of the way: both workers are running batches, and end with the driver
+    assert len(_kill_when(proc, out, 5)) == 2
     assert 5 <= Store(out).done().sum() < 16 and not (out / "summary.csv").exists()
     assert main(["mc", "resume", str(out), "--workers", "1", "-q"]) == 0
     assert_same_folder(ref, out)

@@ -16,6 +16,7 @@ Modules, one job each:
 - ``figures_of_merit``: the final-state figures of one trajectory;
 - ``store``: the campaign folder (Zarr arrays, summary.csv);
 - ``executor``: a local process pool or a Dask cluster, streaming results;
+- ``orphans``: a local worker ends when its driver dies;
 - ``statistics`` and ``figures``: what ``mc summary`` prints and draws;
 - ``commands``: the ``kanechain mc`` subcommands.
 """

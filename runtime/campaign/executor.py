@@ -10,7 +10,8 @@ writing and little else while the workers run.  A local worker that dies
 (killed, or crashed by a run) breaks the pool; the runs of the batches that
 were in flight and are not stored are then run again one at a time in a fresh
 single-worker pool, so the run that kills its worker is recorded as failed
-and the others finish normally, and the campaign goes on in a new pool.
+and the others finish normally, and the campaign goes on in a new pool.  A
+driver that dies takes its workers with it (``orphans``).
 
 Dask workers send their results back and the driver writes them, so they need
 no shared disk.  The scheduler reschedules the tasks of a lost worker; a batch
@@ -60,7 +61,7 @@ def run_local(prepared: Prepared, store: Store, batches: list[list[int]], worker
 def _pool(prepared: Prepared, store: Store, workers: int) -> ProcessPoolExecutor:
     # spawn: a fresh interpreter per worker, whatever threads the driver runs
     return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=worker.use, initargs=(prepared, str(store.folder)))
+                               initializer=worker.start_local, initargs=(prepared, str(store.folder)))
 
 
 def _pool_pass(prepared: Prepared, store: Store, pending: deque, workers: int,

@@ -27,6 +27,7 @@ from ..scenario.loader import from_dict
 from ..simulation.trajectory import Trajectory
 from . import figures_of_merit
 from .draws import draw, flatten, scenario_document
+from .orphans import exit_with_parent
 from .plan import Campaign, Prepared, prepare
 from .store import RunResult, Store
 
@@ -40,6 +41,13 @@ def install(campaign: Campaign, folder: str | None = None) -> None:
     """Prepare this process for ``campaign``; with ``folder``, batches are
     written into that campaign folder here."""
     use(prepare(campaign), folder)
+
+
+def start_local(prepared: Prepared, folder: str) -> None:
+    """The local pool's initializer: this worker ends with the driver
+    (``orphans``) and takes the driver's preparation."""
+    exit_with_parent()
+    use(prepared, folder)
 
 
 def use(prepared: Prepared, folder: str | None = None) -> None:
