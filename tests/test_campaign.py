@@ -318,36 +318,39 @@ def test_killed_worker_does_not_lose_or_repeat_runs(tmp_path):
 def test_killed_dask_worker_does_not_lose_or_repeat_runs(tmp_path):
     """A Dask worker process SIGKILLed while it holds a batch: the scheduler
     gives the batch to a worker again (its nanny restarts the dead one) and
-    the finished OUT equals the uninterrupted campaign's."""
+    the finished OUT equals the uninterrupted campaign's.  The worker kills
+    itself as the third batch begins executing (``KillAtStart``), after two
+    batches have started: a test that polled the cluster from outside and
+    then killed had to hit a window of the campaign's last few runs (two
+    runs of 20 ms a batch here), and under load missed it."""
     from distributed import Client, LocalCluster
 
-    # runs 4x longer than the local kill tests': a warm Dask worker is caught mid-batch
-    args, ref = _slow_campaign(tmp_path, 12, 11, per_chunk=2, duration=120.0)
-    out = tmp_path / "out"
+    from tests.support.dask_faults import KillAtStart, starts
+
+    args, ref = _slow_campaign(tmp_path, 12, 11, per_chunk=2, duration=2.0)
+    out, record = tmp_path / "out", tmp_path / "starts"
+    record.mkdir()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster, Client(cluster) as client:
+        client.register_plugin(KillAtStart(str(record), "kanechain-mc-", at=2))
         before = set(client.run(os.getpid).values())
         proc = _driver(["run", *args, "-o", str(out), "--scheduler", cluster.scheduler_address, "-q"],
                        tmp_path)
-        deadline, store = time.monotonic() + 120, None
-        while True:
-            if store is None and (out / "campaign.toml").exists():
-                store = Store(out)
-            busy = [w for w, keys in client.processing().items()
-                    if any(str(k).startswith("kanechain-mc-") for k in keys)]
-            done = 0 if store is None else int(store.done().sum())
-            if busy and done >= 2:
-                break
-            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read().decode()
-            time.sleep(0.005)
-        pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
-        os.kill(pid, signal.SIGKILL)
-        _, err = proc.communicate(timeout=120)
-        client.wait_for_workers(2, timeout=60)
+        _, err = proc.communicate(timeout=300)
+        client.wait_for_workers(2, timeout=120)
         after = set(client.run(os.getpid).values())
     assert proc.returncode == 0, err.decode()
-    # the kill hit a worker that held a batch, before the campaign was over
-    assert pid in before and pid not in after and done < 12
+    runs = starts(record)
+    assert [n for n, _, _ in runs] == list(range(len(runs)))
+    _, killed, pid = runs[2]
+    # the killed worker was one of the cluster's, it is gone, and its batch ran
+    # again, to the end, on another worker process
+    assert pid in before and pid not in after
+    again = [p for _, key, p in runs[3:] if key == killed]
+    assert again and pid not in again
+    # all 6 batches ran (one that had finished on the killed worker and was
+    # not fetched yet runs again too: its result died with the worker)
+    assert len({key for _, key, _ in runs}) == 6, runs
     assert all(Store(out).run_meta(i)["status"] == "ok" for i in range(12))
     assert_same_folder(ref, out)
 

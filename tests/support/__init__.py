@@ -9,7 +9,9 @@ installed package (``kanechain`` ships none of this).
   kernel tests;
 - ``basilisk_model``, ``pinocchio_model``: the same model in Basilisk and in
   Pinocchio (independent implementations; the benchmarks time against them);
-- ``panel``, ``kernel_chain``: the benchmark's flexible-panel models.
+- ``panel``, ``kernel_chain``: the benchmark's flexible-panel models;
+- ``dask_faults``: a Dask worker plugin that kills its worker as a given
+  campaign batch begins executing (the worker-kill test).
 
 The benchmarks (run as ``python -m benchmarks.<name>`` from the repository
 root) import these as ``tests.support.<name>``; no test imports
