@@ -14,6 +14,7 @@ spins by ``theta_i`` about ``s_hat_S`` (components in ``S_i``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -84,9 +85,38 @@ def as_scalar(value, where: str) -> float:
     return x
 
 
+# Each check below is a pure function of the values it looks at, and a Monte
+# Carlo campaign builds its nominal model again in every run with a few
+# values changed (a dispersed hinge stiffness leaves every mass property as
+# it was; a component repeats one plate's inertia): a value that passed a
+# check is not checked again.  Only passes are kept, so a failing value is
+# checked, and named at its ``where``, every time.
+_PASSED: set = set()
+PASSED_MAX = 1 << 14  # bounded: forgotten all at once when full
+
+
+def _values_key(check: str, *parts) -> tuple:
+    """What a check's outcome depends on: arrays by shape and bits."""
+    return (check, *((p.shape, p.tobytes()) if isinstance(p, np.ndarray) else p for p in parts))
+
+
+def _passed(key: tuple) -> bool:
+    return key in _PASSED
+
+
+def _remember(key: tuple) -> None:
+    if len(_PASSED) >= PASSED_MAX:
+        _PASSED.clear()
+    _PASSED.add(key)
+
+
 def check_inertia(I: np.ndarray, where: str, definite: bool) -> None:
     """Symmetric, positive (semi)definite, and obeying the triangle inequality
     of principal moments (a physical body cannot violate it)."""
+    I = np.asarray(I, float)
+    key = _values_key("inertia", I, definite)
+    if _passed(key):
+        return
     scale = max(1.0, float(np.max(np.abs(I))))
     if np.max(np.abs(I - I.T)) > SYM_TOL * scale:
         raise ModelError(where, "inertia is not symmetric")
@@ -101,23 +131,34 @@ def check_inertia(I: np.ndarray, where: str, definite: bool) -> None:
             where,
             f"principal moments {eig} break the triangle inequality (no rigid body has them)",
         )
+    _remember(key)
 
 
 def check_unit_axis(s: np.ndarray, where: str) -> None:
+    s = np.asarray(s, float)
+    key = _values_key("axis", s)
+    if _passed(key):
+        return
     norm = float(np.linalg.norm(s))
     if norm == 0.0:
         raise ModelError(where, "axis has zero length")
     if abs(norm - 1.0) > UNIT_TOL:
         raise ModelError(where, f"axis is not a unit vector (norm {norm:.12g})")
+    _remember(key)
 
 
 def check_dcm(C: np.ndarray, where: str) -> None:
+    C = np.asarray(C, float)
+    key = _values_key("dcm", C)
+    if _passed(key):
+        return
     err = float(np.max(np.abs(C @ C.T - np.eye(3))))
     if err > ORTHO_TOL:
         raise ModelError(where, f"DCM is not orthonormal (max |C C^T - I| = {err:.3g})")
     det = float(np.linalg.det(C))
     if det < 0.0:
         raise ModelError(where, "DCM is left-handed (determinant -1)")
+    _remember(key)
 
 
 @dataclass(frozen=True)
@@ -328,11 +369,13 @@ class Model:
         for chain in self.chains:
             check_chain_regular(chain)
 
-    @property
+    # The layout below is computed once per model (a Model is immutable;
+    # the runtime asks for it many times a run)
+    @cached_property
     def n_total(self) -> int:
         return sum(c.n for c in self.chains)
 
-    @property
+    @cached_property
     def offsets(self) -> tuple[int, ...]:
         """Index of each chain's first DOF in the stacked theta, plus the total."""
         out, k = [0], 0
@@ -341,11 +384,11 @@ class Model:
             out.append(k)
         return tuple(out)
 
-    @property
+    @cached_property
     def dof_names(self) -> tuple[str, ...]:
         return tuple(f"{c.name}.body[{i + 1}]" for c in self.chains for i in range(c.n))
 
-    @property
+    @cached_property
     def dof_labels(self) -> tuple[str, ...]:
         """Each DOF in its component's own terms (``arm.link[2].axis[1]``,
         ``rw1.spin``): the body's ``label``, else its ``where``; the
@@ -414,23 +457,28 @@ def chain_frames(chain: Chain, theta) -> ChainFrames:
 
 
 def chain_partials(chain: Chain, theta: np.ndarray) -> ChainPartials:
-    """The chain's forward pass (``chain_frames``) and its partial-velocity table."""
+    """The chain's forward pass (``chain_frames``) and its partial-velocity
+    table; vectorized over the leading axes of theta, as ``chain_frames``
+    (the arrays get them in front)."""
     n = chain.n
     f = chain_frames(chain, theta)
     s, r_S, r_Sc = f.s, f.r_S, f.r_Sc
-    I = np.array([D @ b.I_Sc_S @ D.T for D, b in zip(f.dcm_BS, chain.bodies)]).reshape(n, 3, 3)
+    I_S = np.array([b.I_Sc_S for b in chain.bodies]).reshape(n, 3, 3)
+    I = f.dcm_BS @ I_S @ np.swapaxes(f.dcm_BS, -1, -2)
     m = np.array([b.mass for b in chain.bodies], float)
     outboard = np.tril(np.ones((n, n)))  # [j, a] = 1 when body j is outboard of (or is) hinge a
-    V = np.cross(s[None, :, :], r_Sc[:, None, :] - r_S[None, :, :]) * outboard[:, :, None]
-    W = np.broadcast_to(s[None, :, :], (n, n, 3)) * outboard[:, :, None]
+    V = np.cross(s[..., None, :, :], r_Sc[..., :, None, :] - r_S[..., None, :, :]) * outboard[:, :, None]
+    W = np.broadcast_to(s[..., None, :, :], s.shape[:-2] + (n, n, 3)) * outboard[:, :, None]
     return ChainPartials(m, I, r_Sc, V, W, r_S)
 
 
 def effector_mass_matrix_fast(chain: Chain, theta) -> np.ndarray:
     """M_theta (Eq. 48) assembled from the partial-velocity table, vectorized
-    (used for validation, where the literal triple sum would cost O(N^3))."""
+    (used for validation, where the literal triple sum would cost O(N^3)),
+    also over the leading axes of theta (one matrix per configuration)."""
     p = chain_partials(chain, np.asarray(theta, float))
-    return np.einsum("j,jax,jbx->ab", p.m, p.V, p.V) + np.einsum("jax,jxy,jby->ab", p.W, p.I, p.W)
+    return (np.einsum("j,...jax,...jbx->...ab", p.m, p.V, p.V)
+            + np.einsum("...jax,...jxy,...jby->...ab", p.W, p.I, p.W))
 
 
 def check_chain_regular(chain: Chain) -> None:
@@ -444,15 +492,22 @@ def check_chain_regular(chain: Chain) -> None:
     free = [i for i, b in enumerate(chain.bodies) if not b.hinge.locked]
     if not free:
         return
+    # what M_theta depends on: the bodies' mass properties and geometry and
+    # which hinges are free (not the hinge inputs, which a campaign disperses most)
+    key = _values_key("regular", tuple(free), *(x for b in chain.bodies for x in (
+        b.mass, b.I_Sc_S, b.r_ScS_S, b.r_SP_P, b.s_hat_S, b.dcm_S0P)))
+    if _passed(key):
+        return
     # The threshold is relative to what the chain carries (inertias, masses
     # times a bound on every lever arm), not to M itself: when every entry of
     # M is roundoff (a point mass on its own axis) M's own scale is roundoff.
     lever2 = sum(float(b.r_SP_P @ b.r_SP_P + b.r_ScS_S @ b.r_ScS_S) for b in chain.bodies)
     scale = sum(float(np.trace(b.I_Sc_S)) + b.mass * lever2 for b in chain.bodies)
     rng = np.random.default_rng(12345)
-    for theta in (np.zeros(chain.n), rng.uniform(-np.pi, np.pi, chain.n)):
-        M = effector_mass_matrix_fast(chain, theta)[np.ix_(free, free)]
-        eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+    # both configurations in one vectorized pass
+    theta = np.stack([np.zeros(chain.n), rng.uniform(-np.pi, np.pi, chain.n)])
+    Ms = effector_mass_matrix_fast(chain, theta)[:, free][:, :, free]
+    for M, eig in zip(Ms, np.linalg.eigvalsh(0.5 * (Ms + np.swapaxes(Ms, -1, -2)))):
         if scale <= 0.0 or eig[0] <= 1e-12 * scale:
             j = int(np.argmin(np.diag(M)))
             body = chain.bodies[free[j]]
@@ -461,3 +516,4 @@ def check_chain_regular(chain: Chain) -> None:
                 "the effector mass matrix M_theta is singular: this hinge and the bodies "
                 "outboard of it carry no mass or inertia about its axis",
             )
+    _remember(key)

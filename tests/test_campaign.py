@@ -108,6 +108,30 @@ def test_a_chunk_s_bytes_do_not_depend_on_how_its_runs_were_written(reference, t
     assert_same_folder(tmp_path / "whole", tmp_path / "pieces")
 
 
+def test_a_run_s_document_is_the_nominal_with_its_values_put_in(reference):
+    """The dispersed document shares the tables no dispersion touches with the
+    nominal: it equals a deep copy with every value put in, and building
+    runs from it leaves the nominal as it was."""
+    import copy
+
+    from kanechain.campaign.draws import draw, scenario_document
+    from kanechain.campaign.keys import put
+    from kanechain.campaign.plan import prepare
+    from kanechain.scenario.loader import from_dict
+
+    campaign = Store(reference).campaign()
+    prepared = prepare(campaign)
+    for run in range(3):
+        values = draw(prepared.dispersions, campaign.seed, run)
+        doc = scenario_document(prepared.nominal, prepared.dispersions, values)
+        expected = copy.deepcopy(prepared.nominal)
+        for disp, value in zip(prepared.dispersions, values):
+            put(expected, disp.path, value.tolist())
+        assert doc == expected
+        from_dict(doc)
+    assert prepared.nominal == tomllib.loads(campaign.scenario_toml)
+
+
 def test_scenario_of_a_run_reproduces_it_bit_for_bit(reference, tmp_path):
     store = Store(reference)
     for run in (0, 4):

@@ -91,3 +91,24 @@ def test_axis_through_point_mass_is_singular():
 def test_source_is_prefixed():
     e = ModelError("arm.body[2].s_hat_S", "axis has zero length").with_source("scenario.toml")
     assert str(e) == "scenario.toml: arm.body[2].s_hat_S: axis has zero length"
+
+
+def test_a_value_checked_once_is_still_checked_where_it_differs():
+    """The checks remember the values they passed (a campaign rebuilds the
+    same bodies in every run): a value that passed, built again elsewhere,
+    passes without a second look, and a failing value fails, naming its
+    place, however often it comes, even right after its passing neighbour."""
+    good = _body(where="arm.body[1]")
+    hub = Hub(10.0, np.diag([3.0, 4.0, 5.0]))
+    Model(hub, [Chain("arm", [good])])
+    for k in range(1, 3):
+        again = _body(where=f"arm.body[{k}]")
+        assert np.array_equal(again.I_Sc_S, good.I_Sc_S)
+        _raises(lambda: _body(s_hat_S=[0.0, 0.6, 0.8 + 1e-6], where=f"arm.body[{k}]"),
+                f"arm.body[{k}].s_hat_S", ["not a unit vector"])
+        _raises(lambda: _body(I_Sc_S=np.diag([1.0, 1.0, 2.0 + 1e-6]), where=f"arm.body[{k}]"),
+                f"arm.body[{k}].I_Sc_S", ["triangle inequality"])
+        # the same chain geometry with its only mass gone is singular, every time
+        massless = _body(mass=0.0, I_Sc_S=np.zeros((3, 3)), where=f"arm.body[{k}]")
+        _raises(lambda: Model(hub, [Chain("arm", [massless])]), f"arm.body[{k}]", ["singular"])
+        Model(hub, [Chain("arm", [good])])

@@ -8,12 +8,9 @@ worker ran it, in what order, or on how many runs the campaign has.
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
 from .dispersions import Dispersion, as_toml_value
-from .keys import put
 
 
 def rng_for(seed: int, run: int, entry: int) -> np.random.Generator:
@@ -53,8 +50,15 @@ def column_names(dispersions: tuple[Dispersion, ...]) -> list[str]:
 
 def scenario_document(nominal: dict, dispersions: tuple[Dispersion, ...], values) -> dict:
     """The nominal document with every dispersed value written in: exactly
-    what the run integrates and what ``mc scenario`` writes."""
-    doc = copy.deepcopy(nominal)
+    what the run integrates and what ``mc scenario`` writes.  Only the tables
+    and arrays on the way to a dispersed key are copied (a deep copy of the
+    whole document was a tenth of a run's overhead); the rest is shared with
+    ``nominal``, which nothing writes to: the loader only reads a document."""
+    doc = dict(nominal)
     for disp, value in zip(dispersions, values):
-        put(doc, disp.path, as_toml_value(value))
+        node = doc
+        for step in disp.path[:-1]:
+            node[step] = node[step].copy()  # a table (dict) or an array of tables (list)
+            node = node[step]
+        node[disp.path[-1]] = as_toml_value(value)
     return doc

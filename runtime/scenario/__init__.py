@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -288,6 +289,11 @@ class Scenario:
         """Why E_orb, H_orb_N, E_rot, H_rot_N need not all be constants of this
         motion (empty when they are); ``affected`` tells which may drift.
         Locked hinges do no work and count as conservative."""
+        return list(self._nonconservative)
+
+    @cached_property
+    def _nonconservative(self) -> tuple[str, ...]:
+        # once per scenario (immutable): a run asks when it builds and when it records
         why = []
         names, labels = self.model.dof_names, dict(zip(self.model.dof_names, self.model.dof_labels))
         free = [(n, b) for n, b in zip(names, self.bodies()) if not b.hinge.locked]
@@ -320,7 +326,7 @@ class Scenario:
             why.append("lock events (inelastic)")
         if self.controller is not None:
             why.append("attitude controller torque")
-        return why
+        return tuple(why)
 
 
 QUANTITIES = ("E_orb", "H_orb_N", "E_rot", "H_rot_N")

@@ -12,6 +12,7 @@ walks it and fails on any key the reference does not list.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -42,11 +43,20 @@ class Keys:
     types: dict = field(default_factory=dict)
 
     def all_keys(self) -> tuple[str, ...]:
+        return self._all_keys
+
+    @cached_property
+    def _all_keys(self) -> tuple[str, ...]:
+        # once per Keys (they are immutable): every read of a table asks
         own = (*self.keys, *self.tables)
         return own + tuple(k for g in self.groups for k in g.all_keys() if k not in own)
 
+    @cached_property
+    def _accepted(self) -> frozenset[str]:
+        return frozenset(self._all_keys)
+
     def accepts(self, key: str) -> bool:
-        return key in self.all_keys()
+        return key in self._accepted
 
     def table(self, key: str) -> "Keys":
         for node in (self, *self.groups):
