@@ -53,7 +53,7 @@ import numpy as np
 from kanechain.campaign import worker
 from kanechain.campaign.draws import scenario_document, unflatten
 from kanechain.campaign.plan import prepare
-from kanechain.campaign.store import Store
+from kanechain.campaign.store import Store, runs_per_chunk
 from kanechain.cli import main as kanechain_main
 from kanechain.components import flexible_panel
 from kanechain.derivation.model import Hub, Model
@@ -328,28 +328,41 @@ def check_basilisk(mc, runs) -> dict:
 
 # -- the benchmark -----------------------------------------------------------
 
-def per_run_cost(out: Path, repeats: int = 3) -> tuple[float, float]:
-    """(integration, worker's whole cost) per run in seconds, timed in this
-    process on the first chunk of a finished campaign: the worker's cost is
-    its batch (``worker.run_batch``: draws, the dispersed scenario's check,
-    the loop's set-up, the integration, the figures of merit, and writing
-    the chunk into the store, which gets the same bytes again) over the runs
-    in it, the median of ``repeats`` batches; the integration is the mean
-    of the loop's own time over the same runs.  The difference is what a run
-    adds to its integration."""
+def per_run_cost(out: Path, batches: int = 5) -> dict:
+    """A run's cost in the worker beyond its integration, seconds, timed in
+    this process on finished chunks of a campaign (run again: the store gets
+    the same bytes).  Chunk 0 warms up; then each of the next ``batches``
+    chunks is one timed batch, as ``worker.run_batch`` runs it: every run's
+    ``worker.run_one`` (draws, the dispersed scenario and its checks, the
+    loop's set-up, the integration, the trajectory and the figures of merit),
+    then the chunk's writes (``Store.write``).  Distinct runs each batch: the
+    model checks remember the values they passed, and a repeated run would
+    find its own.  The integration is the loop's own time (``wall_time``) of
+    the same runs integrated again.  Medians over the batches of each batch's
+    per-run figures."""
     store = Store(out)
-    worker.install(store.campaign(), str(out))
-    prepared = prepare(store.campaign())
-    batch = store.batches(range(store.runs))[0]
-    whole = []
-    for _ in range(repeats):
+    campaign = store.campaign()
+    worker.install(campaign, str(out))
+    prepared = prepare(campaign)
+    chunks = store.batches(range(store.runs))
+    worker.run_batch(chunks[0])
+    rows = []
+    for batch in chunks[1:1 + batches]:
         start = time.perf_counter()
-        worker.run_batch(batch)
-        whole.append((time.perf_counter() - start) / len(batch))
-    loop = [integrate(from_dict(scenario_document(prepared.nominal, prepared.dispersions,
-                                                  unflatten(prepared.dispersions, store.run_values(run))))).wall_time
-            for run in batch]
-    return float(np.mean(loop)), float(np.median(whole))
+        results = [worker.run_one(run) for run in batch]
+        ran = time.perf_counter()
+        store.write(results)
+        end = time.perf_counter()
+        loop = [integrate(from_dict(scenario_document(prepared.nominal, prepared.dispersions,
+                                                      unflatten(prepared.dispersions, store.run_values(run))))).wall_time
+                for run in batch]
+        n = len(batch)
+        rows.append(((end - start) / n, float(np.mean(loop)), (end - ran) / n))
+    whole, integration, writes = (float(np.median([r[k] for r in rows])) for k in range(3))
+    overhead = float(np.median([r[0] - r[1] for r in rows]))
+    return {"integration_s": integration, "worker_s_per_run": whole,
+            "overhead_ms_per_run": overhead * 1e3, "writes_ms_per_run": writes * 1e3,
+            "timed_batches": len(rows), "runs_per_batch": len(chunks[1]) if len(chunks) > 1 else 0}
 
 
 def main(argv=None) -> int:
@@ -378,12 +391,13 @@ def main(argv=None) -> int:
             rate = args.runs / wall
             row = {"benchmark": "mc", "impl": "kanechain-mc", "workers": workers, "runs": args.runs,
                    "runs_per_s": rate, "seconds": wall}
-            if workers == 1:
-                integration, whole = per_run_cost(out)
-                row.update(integration_s=integration, worker_s_per_run=whole,
-                           overhead_ms_per_run=(whole - integration) * 1e3)
-                print(f"one run: integration {integration * 1e3:.1f} ms, whole run in the worker "
-                      f"{whole * 1e3:.1f} ms (+{(whole - integration) * 1e3:.2f} ms)")
+            if workers == 1 and args.runs >= 2 * runs_per_chunk(args.runs):
+                cost = per_run_cost(out)
+                row.update(cost)
+                print(f"one run: integration {cost['integration_s'] * 1e3:.1f} ms, whole run in the "
+                      f"worker {cost['worker_s_per_run'] * 1e3:.1f} ms (+{cost['overhead_ms_per_run']:.2f} ms, "
+                      f"of which the chunk's writes {cost['writes_ms_per_run']:.2f} ms; medians of "
+                      f"{cost['timed_batches']} batches of {cost['runs_per_batch']} runs)")
             rows.append(row)
             print(f"kanechain-mc  workers {workers}: {args.runs} runs in {wall:.3g} s, "
                   f"{rate:.3g} runs/s", flush=True)
