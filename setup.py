@@ -3,7 +3,10 @@ extensions are here because setuptools marks ext-modules in pyproject.toml
 experimental and warns on every install).  Both are compiled with the one
 flag list of templates/build.py (C_FLAGS, applied by its build_ext, which
 pyproject.toml names as the build_ext command), which the benchmark's C
-build uses too; they are built in parallel (one per core)."""
+build uses too, but the C that Cython writes from the .pyx wrappers, which
+gets WRAPPER_FLAGS.  That build_ext cythonizes both .pyx at once and compiles
+every translation unit of both side by side (one per core), the kernel, the
+longest, first: keep its extension first."""
 
 from setuptools import Extension, setup
 
@@ -21,5 +24,4 @@ setup(
                            "runtime/simulation/actuators.c", "runtime/simulation/lu.c"],
                   include_dirs=["generated", "runtime/simulation"]),
     ],
-    options={"build_ext": {"parallel": 2}},
 )
