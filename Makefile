@@ -7,10 +7,24 @@ VPIP    := $(VENV)/bin/pip
 
 .PHONY: install install-run test demo check-derivation derive bench scenarios clean
 
-# The venv's own pip (Python 3.11's) installs all of this; no upgrade, which
-# would cost a download on every fresh clone.
+# Every pip command, with pip's own byte-compilation off: on one core it was most
+# of the dependency install (COMPILE_SITE does it on every core instead).  On the
+# command line, because pip reads PIP_NO_COMPILE=1 the other way round: it set
+# compilation on (PIP_NO_COMPILE=0 is what turns it off).  No version check
+# either: it is a request to the index at the end of every pip command.
+PIP     := $(VPIP) --disable-pip-version-check
+INSTALL := $(PIP) install -q --no-compile
+
+# A venv without pip (ensurepip unpacks and byte-compiles pip and setuptools:
+# 3 s), then the newest pip from the index into it, by the machine's own pip
+# (python3 -m pip, run by the venv's interpreter): 1.5 s; and its resolver takes
+# half the CPU time of Python 3.11's bundled pip over the runtime dependencies.
+# Where python3 has no pip (or one older than 22.3, without --python), the venv
+# gets its bundled one.
 $(VENV)/bin/activate:
-	PIP_NO_COMPILE=1 $(PY) -m venv $(VENV)
+	$(PY) -m venv --without-pip $(VENV)
+	$(PY) -m pip --disable-pip-version-check --python $(VPY) install -q --no-compile pip \
+		|| $(VPY) -m ensurepip
 
 # An editable install: the package's Python files are imported from this
 # working tree, so plain `pytest` tests what is checked out.  The compiled
@@ -22,35 +36,39 @@ COMPILED := pyproject.toml setup.py templates/build.py $(shell find runtime gene
 
 # What a run needs and nothing else (pyproject.toml's dependencies), as a
 # user installs it (a plain, not editable, install): make demo.
-# Two things keep a fresh clone's install short:
-# - pip byte-compiles every module it installs on one core (itself in the venv,
-#   the throw-away build environment, every dependency); PIP_NO_COMPILE skips
-#   that and compileall then compiles the installed modules on every core, all
-#   but the packages' own test suites, which nothing imports;
+# What keeps a fresh clone's install short:
 # - what `pip install .` does one after the other, building the package's
 #   wheel (mostly the C compiler) and installing its dependencies (mostly
-#   unpacking), runs side by side, and then the wheel is installed.
+#   unpacking), runs side by side, and then the wheel is installed;
+# - the wheel is built from pyproject.toml's build requirements installed into
+#   build/env (--target: none of it in the runtime venv) at the same time as the
+#   dependencies install, with --no-build-isolation: pip's own build environment
+#   costs one more pip process and a get_requires hook before the compiler starts;
+# - compileall compiles the installed dependencies on every core, all but the
+#   packages' own test suites, which nothing imports, while the wheel still
+#   builds; pip compiles the package's own modules when it installs the wheel.
 SITE = $(VENV)/lib/python3.*/site-packages
 # (pip, too, goes on past a module it cannot compile)
 COMPILE_SITE = $(VPY) -m compileall -qq -j 0 -x '/tests?/' $(SITE) || true
-# [project] dependencies, each quoted for the shell
-RUN_DEPS = $(shell $(PY) -c "import tomllib; print(' '.join(repr(d) for d in \
-	tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']))")
+# a list of pyproject.toml, each entry quoted for the shell: $(call PYPROJECT,TABLE,KEY)
+PYPROJECT = $(shell $(PY) -c "import tomllib; print(' '.join(repr(d) for d in \
+	tomllib.load(open('pyproject.toml', 'rb'))['$(1)']['$(2)']))")
 WHEELS := build/wheel
+BUILD_ENV := build/env
 $(VENV)/.installed-run: $(VENV)/bin/activate $(COMPILED)
-	rm -rf $(WHEELS)
-	PIP_NO_COMPILE=1 $(VPIP) wheel -q --no-deps -w $(WHEELS) . & wheel=$$!; \
-	PIP_NO_COMPILE=1 $(VPIP) install -q $(RUN_DEPS); deps=$$?; \
+	rm -rf $(WHEELS) $(BUILD_ENV)
+	{ $(INSTALL) --target $(BUILD_ENV) $(call PYPROJECT,build-system,requires) && \
+	  PYTHONPATH=$(CURDIR)/$(BUILD_ENV) $(PIP) wheel -q --no-build-isolation --no-deps -w $(WHEELS) . ; } & wheel=$$!; \
+	$(INSTALL) $(call PYPROJECT,project,dependencies) && { $(COMPILE_SITE); }; deps=$$?; \
 	wait $$wheel && test $$deps = 0
-	PIP_NO_COMPILE=1 $(VPIP) install -q --force-reinstall --no-deps $(WHEELS)/kanechain-*.whl
-	$(VPIP) check -q >/dev/null
-	$(COMPILE_SITE)
+	$(PIP) install -q --force-reinstall --no-deps $(WHEELS)/kanechain-*.whl
+	$(PIP) check -q >/dev/null
 	touch $@
 
 # Everything the suite uses on top (the test extra: SciPy, SymPy, Jinja2,
 # pytest, hypothesis, Basilisk, Pinocchio); it covers the runtime install.
 $(VENV)/.installed: $(VENV)/bin/activate $(COMPILED)
-	PIP_NO_COMPILE=1 $(VPIP) install -q -e ".[test]"
+	$(INSTALL) -e ".[test]"
 	$(COMPILE_SITE)
 	touch $@ $(VENV)/.installed-run
 
@@ -74,7 +92,7 @@ derive: | $(VENV)/.installed
 
 # the bench extra (Pinocchio, Basilisk, Eigen headers) on top of the test install
 $(VENV)/.bench-installed: $(VENV)/.installed
-	PIP_NO_COMPILE=1 $(VPIP) install -q -e ".[bench]"
+	$(INSTALL) -e ".[bench]"
 	$(COMPILE_SITE)
 	touch $@
 
