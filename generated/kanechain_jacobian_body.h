@@ -15,11 +15,11 @@
  * omega_BN_B every body but no frame; theta_dot_j and theta_j the bodies from j on of j's chain,
  * theta_j by rotating them about s_j through S_j; the inputs no kinematics at all.  A block of
  * directions starts at the first body it touches and goes through the terms of the kinds it holds
- * only (the tangent pass is compiled once per combination of kinds); a block of angles only takes
- * closed forms instead (rotation_tangent_chain: a turn of the bodies from j on, rigid in the
- * parent's frame).  M^-1 is applied with the articulated-body factors the kernel's recursive
- * solve leaves in the workspace (U_i, 1/D_i, the hub's 6x6): one inward and one outward sweep
- * per KC_JB blocks of KC_JL columns.
+ * only (the tangent pass is compiled once per combination of kinds); a block of angles only, or
+ * of rates only, takes closed forms instead (rotation_tangent_chain, rate_tangent_chain: a turn,
+ * or a spin, of the bodies from j on relative to the parent of body j).  M^-1 is applied with
+ * the articulated-body factors the kernel's recursive solve leaves in the workspace (U_i, 1/D_i,
+ * the hub's 6x6): one inward and one outward sweep per KC_JB blocks of KC_JL columns.
  * Locked hinges: theta_ddot_i = 0 is fixed, their rows of ID are not equations (the reduced
  * system), so their rows of the Jacobian are zero.
  *
@@ -583,6 +583,74 @@ static void rotation_tangent_chain(const kc_model *m, const double *ws, double *
     tangent_inward(m, ws, jws, c, j0, X, 1);
 }
 
+/* The tangent of the inverse dynamics of chain c along rates only (theta_dot_j, one per lane), in
+ * closed form: theta_dot_j adds the angular velocity a = s_j, about the axis through O = r_{S_j},
+ * to the bodies from j on relative to the parent P of body j (whose own motion, Om = omega_{P/N}
+ * and omega_{P/B}, it leaves alone), at fixed angles and accelerations.  With rho = r_{Sc_i} - O
+ * and rho' its rate in P, rho' gets a x rho and rho'' gets 2 a x rho', so
+ *   d rddot_{Sc_i/N} = 2 (Om x (a x rho) + a x rho'),
+ *   d omega_{S_i/N} = a,  d omegadot_{S_i/N} = a x omega_{S_i/N} + 2 Om x a,
+ *   d e_i = [I_i] d omegadot_{S_i/N} + a x [I_i] omega_{S_i/N} + omega_{S_i/N} x [I_i] a,
+ * positions and axes unchanged; a lane before its body j has a = 0 and no tangent. */
+static void rate_tangent_chain(const kc_model *m, const double *ws, double *jws, int c, int j0,
+                               const kc_seeds *sd, double *X)
+{
+    const double *w = ws + KC_HUB_OMEGA;
+    const double zero3[3] = {0.0, 0.0, 0.0};
+    const int first = CHAIN_OFFSET(c), end = CHAIN_OFFSET(c + 1);
+    /* per lane, from its body j on: a, O, Om, r'_O, omega_{P/B}, and 2 Om x a */
+    lane3 a = {0}, O = {0}, Om = {0}, rp_O = {0}, w_P = {0}, Om_a2 = {0};
+    for (int i = j0; i < end; ++i) {
+        const double *bd = KC_BODY(ws, i);
+        const double *r_S = bd + KC_BODY_R_S, *r_Sc = bd + KC_BODY_R_SC, *I = bd + KC_BODY_I_SC;
+        const double *jp = i > first ? KC_JBODY(jws, i - 1) : NULL;
+        double *jb = KC_JBODY(jws, i);
+        const double *rp_Sc = jb + KC_JBODY_RPRIME_SC, *omega_SN = jb + KC_JBODY_OMEGA_SN;
+        int fresh = 0;
+        for (int l = 0; l < KC_JL; ++l)
+            if (sd->rate[l] == i) {
+                const double *Om_j = jp ? jp + KC_JBODY_OMEGA_SN : w, *w_Pj = jp ? jp + KC_JBODY_OMEGA_SB : zero3;
+                for (int k = 0; k < 3; ++k) {
+                    a[k][l] = bd[KC_BODY_S + k]; O[k][l] = r_S[k]; Om[k][l] = Om_j[k];
+                    rp_O[k][l] = jb[KC_JBODY_RPRIME_S + k]; w_P[k][l] = w_Pj[k];
+                }
+                fresh = 1;
+            }
+        if (fresh) {
+            memset(Om_a2, 0, sizeof Om_a2);
+            ladd_cross_ll(Om, a, Om_a2);
+            ladd(1.0, Om_a2, Om_a2);
+        }
+        double Iw[3];
+        lane3 rho, rhop, t1, d_acc, d_alpha, d_n;
+        for (int k = 0; k < 3; ++k) {
+            rho[k] = vl_splat(r_Sc[k]) - O[k];
+            rhop[k] = vl_splat(rp_Sc[k]) - rp_O[k];
+        }
+        ladd_cross_ll(rho, w_P, rhop);         /* rho' = r'_{Sc_i} - r'_O - omega_{P/B} x rho */
+        /* the acceleration of Sc_i (Eq. 26) */
+        memset(t1, 0, sizeof t1);
+        ladd_cross_ll(a, rho, t1);
+        memset(d_acc, 0, sizeof d_acc);
+        ladd_cross_ll(Om, t1, d_acc);
+        ladd_cross_ll(a, rhop, d_acc);
+        ladd(1.0, d_acc, d_acc);               /* 2 (Om x (a x rho) + a x rho') */
+        /* the moment about B: d e + r_{Sc_i} x m d acc */
+        memcpy(d_alpha, Om_a2, sizeof d_alpha);
+        ladd_cross_lp(1.0, a, omega_SN, d_alpha);
+        lmv(I, d_alpha, d_n, 0);
+        mv3(I, omega_SN, Iw);
+        ladd_cross_lp(1.0, a, Iw, d_n);
+        lmv(I, a, t1, 0);
+        ladd_cross_pl(1.0, omega_SN, t1, d_n);
+        ladd_cross_pl(MASS(i), r_Sc, d_acc, d_n);
+        for (int k = 0; k < 3; ++k) d_acc[k] *= vl_splat(MASS(i));
+        lstore(d_n, jb + KC_JBODY_D_N_B);
+        lstore(d_acc, jb + KC_JBODY_D_F);
+    }
+    tangent_inward(m, ws, jws, c, j0, X, 0);
+}
+
 /* The tangent pass specialized for the kinds of direction a block holds (angles: the bodies
  * rotate; rates; omega_BN_B): the terms of the kinds it does not hold vanish and are not computed */
 #define KC_TANGENT_VARIANT(rot, rate, omg)                                                                        \
@@ -803,6 +871,7 @@ static int jacobian(const kc_model *m, double *ws, double *jws, const double ome
                     const int j0 = first_touched(m, &sd, c);
                     if (j0 >= CHAIN_OFFSET(c + 1)) continue;
                     if (kinds == 4) rotation_tangent_chain(m, ws, jws, c, j0, &sd, Xq);
+                    else if (kinds == 2) rate_tangent_chain(m, ws, jws, c, j0, &sd, Xq);
                     else tangent_variants[kinds](m, ws, jws, c, j0, &sd, theta_dot, theta_ddot, Xq);
                 }
             }
