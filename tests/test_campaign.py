@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -67,6 +68,17 @@ def test_campaign_layout_and_summary(reference):
     assert len({tuple(v) for v in values}) == RUNS
     nominal = tomllib.loads((reference / "scenario.toml").read_text())
     assert nominal == tomllib.loads(SCENARIO.read_text())
+
+
+def test_resuming_a_finished_campaign_says_so_and_changes_nothing(reference, tmp_path, capsys):
+    out = tmp_path / "done"
+    shutil.copytree(reference, out)
+    capsys.readouterr()
+    assert main(["mc", "resume", str(out), "--workers", "1"]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        f"kanechain mc: nothing left to run: all {RUNS} runs are stored",
+        f"wrote {out} ({RUNS} runs) and {out / 'summary.csv'}"]
+    assert_same_folder(reference, out)
 
 
 def test_same_out_with_two_workers(reference, tmp_path):

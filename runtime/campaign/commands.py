@@ -219,8 +219,11 @@ def _execute(store, prepared, workers, client, quiet: bool) -> int:
                  else "the Dask cluster")
         rate = f", {len(todo) / wall:.3g} runs/s" if todo and wall > 0 else ""
         more = f" (first {MAX_REPORTED} named above)" if len(failed) > MAX_REPORTED else ""
-        print(f"kanechain mc: {len(todo)} runs on {where} in {wall:.3g} s{rate}; "
-              f"{len(failed)} of them failed{more}")
+        if todo:
+            print(f"kanechain mc: {len(todo)} runs on {where} in {wall:.3g} s{rate}; "
+                  f"{len(failed)} of them failed{more}")
+        else:   # a resume of a finished campaign
+            print(f"kanechain mc: nothing left to run: all {store.runs} runs are stored")
         print(f"wrote {store.folder} ({store.runs} runs) and {summary}")
     return 0
 
