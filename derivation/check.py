@@ -52,8 +52,9 @@ from .polys import PolyContext, nonzero_terms
 from .samples import random_model, random_state
 
 NUMERIC_TOL = 1e-12
-# (chain lengths, massless (chain, body) pairs) of the "linearize" rows, N <= 3 in all
-LINEARIZE = (((1,), ()), ((2,), ()), ((1, 1), ()), ((2,), ((0, 0),)), ((1, 1, 1), ()))
+# (chain lengths, massless (chain, body) pairs) of the "linearize" rows, N <= 3 in all;
+# the deep chain (3,) is the slow one: ~15 min and 1.8 GB (KanesMethod alone ~3 min)
+LINEARIZE = (((1,), ()), ((2,), ()), ((1, 1), ()), ((2,), ((0, 0),)), ((1, 1, 1), ()), ((3,), ()))
 REFUTE_MIN = 1e-3
 POINTS = 20
 
