@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_path
+from ..analysis.advice import drift_tolerance
 from ..derivation.model import ModelError
 from ..scenario.loader import from_dict
 from ..simulation.integrate import run as integrate
@@ -285,13 +286,13 @@ def cmd_trajectory(args) -> int:
         raise ModelError("RUN", f"run {args.run} has no trajectory: {meta['status']}")
     path = _output(args.output)
     layout = store.channels
+    scenario = from_dict(scenario_document(prepared.nominal, prepared.dispersions, values or []))
     if {name for name, _ in layout} != set(prepared.all_channels):
         # not every channel was kept: the record reproduces the run exactly
         print(f"kanechain mc: run {args.run} was stored with --keep "
               f"{','.join(n for n, _ in layout)}; integrating it again from its record",
               file=sys.stderr)
-        traj = integrate(from_dict(scenario_document(prepared.nominal, prepared.dispersions,
-                                                     values or [])))
+        traj = integrate(scenario)
         traj.wall_time = 0.0
     else:
         rows, at, arrays = store.run_rows(args.run), 0, {}
@@ -304,8 +305,8 @@ def cmd_trajectory(args) -> int:
                           name=store.traj.attrs["name"], m_sc=meta["m_sc"], mu=meta["mu"],
                           nonconservative=tuple(meta["nonconservative"]), steps=meta["steps"],
                           rejected=meta["rejected"],
-                          drift_tol=None if meta.get("drift_tol") is None else np.array(meta["drift_tol"]),
-                          **arrays)
+                          # kanechain run's, from the run's scenario and step count
+                          drift_tol=drift_tolerance(scenario, int(meta["steps"])), **arrays)
     traj.save(path)
     print(f"wrote {path}")
     return 0

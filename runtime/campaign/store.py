@@ -25,6 +25,7 @@ renamed).
 
 from __future__ import annotations
 
+import asyncio
 import csv
 import json
 import math
@@ -39,6 +40,7 @@ import numpy as np
 import tomli_w
 import zarr
 from zarr.codecs import ZstdCodec
+from zarr.core.sync import sync
 
 from ..atomic import atomic_path
 from ..derivation.model import ModelError
@@ -212,15 +214,20 @@ class Store:
         groups: dict[int, list[RunResult]] = {}
         for r in sorted(results, key=lambda r: r.run):
             groups.setdefault(r.run // self.per_chunk, []).append(r)
+        data, meta = [], []
         for group in groups.values():
             kept = [r for r in group if r.rows is not None]
             if kept:
-                _put(self.traj, [r.run for r in kept], np.stack([r.rows for r in kept]))
+                data.append((self.traj, [r.run for r in kept], np.stack([r.rows for r in kept])))
             idx = [r.run for r in group]
-            _put(self.values, idx, np.stack([r.values for r in group]))
-            _put(self.final, idx, np.stack([r.finals for r in group]))
-        for group in groups.values():
-            _put(self.meta, [r.run for r in group], np.array([r.meta for r in group], dtype=str))
+            data.append((self.values, idx, np.stack([r.values for r in group])))
+            data.append((self.final, idx, np.stack([r.finals for r in group])))
+            meta.append((self.meta, idx, np.array([r.meta for r in group], dtype=str)))
+        if all(_consecutive(runs) for _, runs, _ in data + meta):
+            sync(_assign_all(data, meta))
+        else:  # a resumed chunk with gaps: one assignment after the other
+            for array, runs, values in data + meta:
+                array.set_orthogonal_selection((np.array(runs),), values)
 
     def run_meta(self, i: int) -> dict:
         text = str(self.meta[i])
@@ -268,12 +275,23 @@ class Store:
         return path
 
 
-def _put(array, runs: list[int], data: np.ndarray) -> None:
-    """``array[runs] = data`` as one slice when the runs are consecutive."""
-    if runs[-1] - runs[0] + 1 == len(runs):
-        array[runs[0]:runs[-1] + 1] = data
-    else:
-        array.set_orthogonal_selection((np.array(runs),), data)
+def _consecutive(runs: list[int]) -> bool:
+    return runs[-1] - runs[0] + 1 == len(runs)
+
+
+async def _assign_all(data, meta) -> None:
+    """``array[runs] = values`` for every entry of ``data`` at once, then of
+    ``meta``: in one call into Zarr's event loop.  Each call costs 0.1 ms
+    to 0.4 ms of hand-over between threads (more when the loop's thread has
+    slept through a run), and the assignments of one chunk's arrays (distinct
+    chunk files) then wait on their encodings and file writes together; a
+    chunk of four runs of the paper's panel took 6.5 ms as four calls and
+    5.4 ms as one."""
+    def assign(array, runs, values):
+        return array.async_array.setitem(slice(runs[0], runs[-1] + 1), values)
+
+    await asyncio.gather(*(assign(*entry) for entry in data))
+    await asyncio.gather(*(assign(*entry) for entry in meta))
 
 
 def _number(x) -> str:

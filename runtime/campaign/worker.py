@@ -87,13 +87,13 @@ def run_one(run: int) -> RunResult:
     except ModelError as err:
         return failed(p, run, f"bad draw: {err}", row)
     try:
-        traj = integrate(scenario)
+        # (verify's default tolerances are the record's function: mc trajectory computes them)
+        traj = integrate(scenario, tolerances=False)
     except IntegrationError as err:
         return failed(p, run, f"integration failed: {err}", row)
     controller = scenario.controller is not None
     meta = dict(status="ok", m_sc=traj.m_sc, mu=traj.mu, nonconservative=list(traj.nonconservative),
-                steps=traj.steps, rejected=traj.rejected,
-                drift_tol=None if traj.drift_tol is None else [float(x) for x in traj.drift_tol])
+                steps=traj.steps, rejected=traj.rejected)
     return RunResult(run, _json(meta), row, figures_of_merit.values(traj, controller, p.conserved),
                      channels(traj, p.channels))
 

@@ -159,13 +159,16 @@ def _watch(scenario: Scenario) -> int:
 
 
 def run(scenario: Scenario, progress=None, solver: str = "recursive", fsw=None,
-        period: float | None = None) -> Trajectory:
+        period: float | None = None, tolerances: bool = True) -> Trajectory:
     """Integrate the scenario.  ``progress(t, steps, elapsed)`` is called
     between chunks of about 0.1 s of computing when given.  ``fsw(t, state)``
     is a flight-software callback called every ``period`` seconds from t = 0
     (``simulation.fsw``); its commands are held until the next call.
     ``solver``: as for ``build`` (the dense solve is less accurate on long
-    chains)."""
+    chains).  ``tolerances=False`` leaves ``drift_tol`` out: it is a function
+    of the scenario and the step count alone (``drift_tolerance``), which a
+    campaign run, whose every millisecond counts, computes only when a user
+    extracts the run (``mc trajectory``)."""
     sm = build(scenario, solver, watch=fsw is None)
     x0 = initial_state(scenario, sm.mass_props)
     rc = sm.start(x0)
@@ -186,11 +189,11 @@ def run(scenario: Scenario, progress=None, solver: str = "recursive", fsw=None,
     wall = time.perf_counter() - start
     if rc != DONE:
         message = failure(scenario, sm, rc)
-        partial = _trajectory(scenario, sm, wall, pauses) if sm.rows > 0 else None
+        partial = _trajectory(scenario, sm, wall, pauses, tolerances) if sm.rows > 0 else None
         if partial is not None:
             partial.extra["failure"] = np.str_(message)
         raise IntegrationError(message, partial)
-    return _trajectory(scenario, sm, wall, pauses)
+    return _trajectory(scenario, sm, wall, pauses, tolerances)
 
 
 def _advance(sm, progress, start) -> int:
@@ -254,7 +257,7 @@ def _state_entry(scenario: Scenario, i: int) -> str:
     return f"{'theta' if i < 12 + n else 'theta_dot'} of {dof}"
 
 
-def _trajectory(scenario: Scenario, sm, wall: float, pauses) -> Trajectory:
+def _trajectory(scenario: Scenario, sm, wall: float, pauses, tolerances: bool) -> Trajectory:
     K = sm.rows
     n = scenario.model.n_total
     x, aux, ref, motor = sm.out_x[:K], sm.out_aux[:K], sm.out_ref[:K], sm.out_motor[:K]
@@ -275,7 +278,7 @@ def _trajectory(scenario: Scenario, sm, wall: float, pauses) -> Trajectory:
         u_command=np.ascontiguousarray(motor[:, :n]), u_applied=np.ascontiguousarray(motor[:, n:2 * n]),
         L_ctrl_B=col("L_ctrl_B"), sigma_BR=col("sigma_BR") if ctrl else None,
         steps=int(sm.steps), rejected=int(sm.rejected), wall_time=wall,
-        drift_tol=drift_tolerance(scenario, int(sm.steps)),
+        drift_tol=drift_tolerance(scenario, int(sm.steps)) if tolerances else None,
         extra=_interface_arrays(scenario, sm, K, pauses))
 
 
