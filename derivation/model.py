@@ -460,25 +460,66 @@ def chain_partials(chain: Chain, theta: np.ndarray) -> ChainPartials:
     """The chain's forward pass (``chain_frames``) and its partial-velocity
     table; vectorized over the leading axes of theta, as ``chain_frames``
     (the arrays get them in front)."""
+    return with_mass_properties(chain, *chain_motion(chain, theta))
+
+
+def chain_motion(chain: Chain, theta: np.ndarray) -> tuple[ChainFrames, np.ndarray, np.ndarray]:
+    """The chain's frames and its partial velocities V[j, a] and partial
+    angular velocities W[j, a] (Table 2, rows 7..6+N; ``ChainPartials``):
+    its geometry's part, independent of the bodies' masses and inertias."""
     n = chain.n
     f = chain_frames(chain, theta)
     s, r_S, r_Sc = f.s, f.r_S, f.r_Sc
-    I_S = np.array([b.I_Sc_S for b in chain.bodies]).reshape(n, 3, 3)
-    I = f.dcm_BS @ I_S @ np.swapaxes(f.dcm_BS, -1, -2)
-    m = np.array([b.mass for b in chain.bodies], float)
     outboard = np.tril(np.ones((n, n)))  # [j, a] = 1 when body j is outboard of (or is) hinge a
     V = np.cross(s[..., None, :, :], r_Sc[..., :, None, :] - r_S[..., None, :, :]) * outboard[:, :, None]
     W = np.broadcast_to(s[..., None, :, :], s.shape[:-2] + (n, n, 3)) * outboard[:, :, None]
-    return ChainPartials(m, I, r_Sc, V, W, r_S)
+    return f, V, W
+
+
+def with_mass_properties(chain: Chain, f: ChainFrames, V: np.ndarray, W: np.ndarray) -> ChainPartials:
+    """``chain_motion``'s table with the bodies' masses and inertias (in B) added."""
+    I_S = np.array([b.I_Sc_S for b in chain.bodies]).reshape(chain.n, 3, 3)
+    I = f.dcm_BS @ I_S @ np.swapaxes(f.dcm_BS, -1, -2)
+    m = np.array([b.mass for b in chain.bodies], float)
+    return ChainPartials(m, I, f.r_Sc, V, W, f.r_S)
 
 
 def effector_mass_matrix_fast(chain: Chain, theta) -> np.ndarray:
     """M_theta (Eq. 48) assembled from the partial-velocity table, vectorized
     (used for validation, where the literal triple sum would cost O(N^3)),
     also over the leading axes of theta (one matrix per configuration)."""
-    p = chain_partials(chain, np.asarray(theta, float))
-    return (np.einsum("j,...jax,...jbx->...ab", p.m, p.V, p.V)
-            + np.einsum("...jax,...jxy,...jby->...ab", p.W, p.I, p.W))
+    return mass_matrix_of(chain_partials(chain, np.asarray(theta, float)))
+
+
+def mass_matrix_of(p: ChainPartials) -> np.ndarray:
+    """M_theta (Eq. 48) of a partial-velocity table: sum over bodies j of
+    m_j V_ja . V_jb + W_ja . I_j W_jb, as one matrix product over the
+    (body, component) pairs: at N = 10 a quarter of the time of the two
+    einsums it replaced, at N = 20 an eighth."""
+    def by_rate(X):  # [..., j, a, x] -> [..., a, (j, x)]
+        return np.swapaxes(X, -3, -2).reshape(X.shape[:-3] + (X.shape[-2], -1))
+    left = np.concatenate([by_rate(p.V * p.m[:, None, None]), by_rate(p.W @ p.I)], axis=-1)
+    right = np.concatenate([by_rate(p.V), by_rate(p.W)], axis=-1)
+    return left @ np.swapaxes(right, -1, -2)
+
+
+_MOTIONS: dict = {}  # the chain_motion of check_chain_regular's configurations, by geometry
+
+
+def _check_motion(chain: Chain) -> tuple[ChainFrames, np.ndarray, np.ndarray]:
+    """``chain_motion`` at the zero angles and one generic configuration.
+    Kept by the chain's geometry: a campaign that disperses masses or
+    inertias builds the same geometry in every run (0.26 of the check's
+    0.38 ms on the paper's panel)."""
+    key = _values_key("motion", *(x for b in chain.bodies for x in (
+        b.r_ScS_S, b.r_SP_P, b.s_hat_S, b.dcm_S0P)))
+    if key not in _MOTIONS:
+        if len(_MOTIONS) >= PASSED_MAX:
+            _MOTIONS.clear()
+        rng = np.random.default_rng(12345)
+        _MOTIONS[key] = chain_motion(chain, np.stack([np.zeros(chain.n),
+                                                      rng.uniform(-np.pi, np.pi, chain.n)]))
+    return _MOTIONS[key]
 
 
 def check_chain_regular(chain: Chain) -> None:
@@ -503,10 +544,8 @@ def check_chain_regular(chain: Chain) -> None:
     # M is roundoff (a point mass on its own axis) M's own scale is roundoff.
     lever2 = sum(float(b.r_SP_P @ b.r_SP_P + b.r_ScS_S @ b.r_ScS_S) for b in chain.bodies)
     scale = sum(float(np.trace(b.I_Sc_S)) + b.mass * lever2 for b in chain.bodies)
-    rng = np.random.default_rng(12345)
     # both configurations in one vectorized pass
-    theta = np.stack([np.zeros(chain.n), rng.uniform(-np.pi, np.pi, chain.n)])
-    Ms = effector_mass_matrix_fast(chain, theta)[:, free][:, :, free]
+    Ms = mass_matrix_of(with_mass_properties(chain, *_check_motion(chain)))[:, free][:, :, free]
     for M, eig in zip(Ms, np.linalg.eigvalsh(0.5 * (Ms + np.swapaxes(Ms, -1, -2)))):
         if scale <= 0.0 or eig[0] <= 1e-12 * scale:
             j = int(np.argmin(np.diag(M)))
