@@ -756,6 +756,26 @@ static double step_target(const kc_sim *s) {
     return target;
 }
 
+/* the adaptive loops' step from s->t: the proposed s->h, or, when that reaches the step
+ * target (to round-off), exactly what is left to it (*clipped = 1: the step then lands on
+ * the target itself, not on t + h).  Returns the target. */
+static double step_to_target(const kc_sim *s, double *h, int *clipped) {
+    double target = step_target(s);
+    *h = s->h;
+    *clipped = 0;
+    if (s->t + *h >= target - 1e-12 * fabs(target) - 1e-300) { *h = target - s->t; *clipped = 1; }
+    return target;
+}
+
+/* 1 (with failed_t set: the run stops there, KC_ERR_STEP) when a step h from s->t has
+ * vanished below round-off or is NaN; checked on the step a loop is about to take, after
+ * any change of its own (radau5's equal steps) */
+static int step_vanished(kc_sim *s, double h) {
+    if (h > 1e-14 * fmax(1.0, fabs(s->t))) return 0;
+    s->failed_t = s->t;
+    return 1;
+}
+
 /* after an adaptive step: a sample within round-off of where the step landed
  * (a recorded row) is due now; 1 when the held torque was sampled */
 static int sample_if_due(kc_sim *s) {
@@ -773,11 +793,10 @@ static int advance_dopri5(kc_sim *s, long max_steps) {
     while (s->next_row < s->n_out) {
         if (pause_reached(s)) return KC_PAUSED;
         if (max_steps > 0 && budget-- == 0) return KC_MORE;
-        double target = step_target(s);
-        double h = s->h, t = s->t;
-        int clipped = 0;
-        if (t + h >= target - 1e-12 * fabs(target) - 1e-300) { h = target - t; clipped = 1; }
-        if (!(h > 1e-14 * fmax(1.0, fabs(t)))) { s->failed_t = t; return KC_ERR_STEP; }
+        double h, t = s->t;
+        int clipped;
+        double target = step_to_target(s, &h, &clipped);
+        if (step_vanished(s, h)) return KC_ERR_STEP;
         double err;
         int rc = dopri5_step(s, t, h, &err);
         if (rc) { s->failed_t = t; return rc; }
@@ -1170,16 +1189,15 @@ static int advance_radau5(kc_sim *s, long max_steps) {
     while (s->next_row < s->n_out) {
         if (pause_reached(s)) return KC_PAUSED;
         if (max_steps > 0 && budget-- == 0) return KC_MORE;
-        double target = step_target(s);
-        double h = s->h, t = s->t;
-        int clipped = 0;
-        if (t + h >= target - 1e-12 * fabs(target) - 1e-300) { h = target - t; clipped = 1; }
-        else { /* equal steps to the target, none longer than proposed: the same step, and
-                * so the same factors, all the way (clipping only the last would refactor twice) */
+        double h, t = s->t;
+        int clipped;
+        double target = step_to_target(s, &h, &clipped);
+        if (!clipped) { /* equal steps to the target, none longer than proposed: the same step, and
+                         * so the same factors, all the way (clipping only the last would refactor twice) */
             double q = ceil((target - t) / h * (1.0 - 1e-12));
             h = (target - t) / q;
         }
-        if (!(h > 1e-14 * fmax(1.0, fabs(t)))) { s->failed_t = t; return KC_ERR_STEP; }
+        if (step_vanished(s, h)) return KC_ERR_STEP;
         double h_new = h;
         int newt = 0;
         int rc = radau5_attempt(s, h, &h_new, &newt);
