@@ -38,6 +38,8 @@ from kanechain.scenario.outputs import Output
 from kanechain.simulation.fsw import Command
 from kanechain.simulation.integrate import build, initial_state
 
+from .support.cli import run_refused
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -335,12 +337,8 @@ def test_bad_load_exits_2_from_the_command_line(tmp_path):
     import tomli_w
     src = tmp_path / "bad.toml"
     src.write_bytes(tomli_w.dumps(dict(BASE, load=[{"body": "hub", "F_S": [1, 0, 0], "F_N": [1, 0, 0]}])).encode())
-    p = subprocess.run([sys.executable, "-m", "kanechain.cli", "run", str(src), "-o", str(tmp_path / "o.npz")],
-                       capture_output=True, text=True)
-    assert p.returncode == 2
-    assert p.stderr.strip().splitlines() == [
+    assert run_refused(src, process=True) == [
         "kanechain: bad.toml: load[1].F_N: F_S is given too: a load's force has one frame"]
-    assert sorted(q.name for q in tmp_path.iterdir()) == ["bad.toml"]
 
 
 def test_example_thruster_on_the_arm_tip(tmp_path):

@@ -16,6 +16,8 @@ from kanechain.cli import main
 from kanechain.simulation.trajectory import SPEC_KEYS
 from kanechain.simulation.trajectory import load as load_trajectory
 
+from .support.cli import run_refused
+
 ROOT = Path(__file__).resolve().parents[1]
 
 CONSERVATIVE = '''name = "two bodies, springs, gravity"
@@ -214,15 +216,13 @@ def test_console_script_is_installed():
 def test_divergence_exits_3_and_writes_nothing(tmp_path, capsys):
     p = tmp_path / "stiff.toml"
     p.write_text(SPEC_STYLE.replace("c = 100.0\n", "").replace("k = 500.0", "k = 1e9"))
-    out = tmp_path / "o.npz"
-    assert main(["run", str(p), "-o", str(out), "-q"]) == 3
-    warning, err = capsys.readouterr().err.strip().splitlines()
+    warning, err = run_refused(p, "-q", status=3)
     assert warning.startswith("kanechain: warning: dt = 0.2 s is coarse") and "RK4 is likely unstable" in warning
     # when, the cause from the fastest-mode estimate, and what showed it
     assert re.fullmatch(r"kanechain: RK4 diverged at t = [0-9.]+ s: dt = 0.2 s exceeds the stability "
                         r"limit 0.001\d+ s of the fastest mode \(.*\); nothing written", err), err
-    assert sorted(q.name for q in tmp_path.iterdir()) == ["stiff.toml"]
     # --keep-partial writes the rows up to the divergence, and still exits 3
+    out = tmp_path / "o.npz"
     assert main(["run", str(p), "-o", str(out), "-q", "--keep-partial"]) == 3
     assert re.search(r"; kept \d+ rows? to t = [0-9.]+ s in ", capsys.readouterr().err)
     kept = load_trajectory(out)

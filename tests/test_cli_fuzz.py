@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import hashlib
-import io
 import json
 import math
 import shutil
@@ -29,8 +27,7 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kanechain.cli import main
-
+from .support.cli import call, snapshot
 from .test_cli import CONSERVATIVE, SPEC_STYLE
 from .test_components import HINGED_TOML, VSCMG_TOML, WHEEL_TOML
 
@@ -176,18 +173,6 @@ def _not_utf8(b: bytes) -> bool:
 
 # -- the checks ------------------------------------------------------------
 
-def call(argv):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(argv)
-    return rc, out.getvalue(), err.getvalue()
-
-
-def snapshot(folder: Path) -> dict:
-    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
-            for p in sorted(folder.rglob("*"))}
-
-
 def check_stderr(rc: int, err: str) -> None:
     lines = err.splitlines()
     assert "Traceback" not in err, err
@@ -275,6 +260,6 @@ def test_command_lines_never_trace_back(argv, command):
         for name, digest in before.items():                 # no input changed or removed
             assert after.get(name) == digest, (args, name, err)
         new = set(after) - set(before)
-        assert not any(n.startswith(".") for n in new), (args, new)  # no temporary left behind
+        assert not any(Path(n).name.startswith(".") for n in new), (args, new)  # no temporary left behind
         if rc in (2, 3):
             assert not new, (args, rc, new, err)             # misuse writes nothing

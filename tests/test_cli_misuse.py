@@ -4,7 +4,6 @@ inputs; DOF labels in trajectories, figures and messages."""
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -14,15 +13,11 @@ from kanechain.cli import main
 from kanechain.scenario.loader import from_dict, load
 from kanechain.simulation.trajectory import load as load_trajectory
 
+from .support.cli import run_refused, snapshot
 from .test_cli import CONSERVATIVE, SPEC_STYLE
 from .test_components import HINGED_TOML, VSCMG_TOML, WHEEL_TOML
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _snapshot(folder: Path) -> dict:
-    return {p.relative_to(folder): (hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir")
-            for p in sorted(folder.rglob("*"))}
 
 
 @pytest.fixture(scope="module")
@@ -69,13 +64,13 @@ MISUSE = [
 
 @pytest.mark.parametrize("argv, message", MISUSE)
 def test_misuse_is_one_line_exit_2_nothing_written(argv, message, files, capsys):
-    before = _snapshot(files)
+    before = snapshot(files)
     argv = [a.format(d=files) for a in argv]
     assert main(argv) == 2
     cap = capsys.readouterr()
     assert cap.err.startswith("kanechain: " + message.format(d=files)), cap.err
     assert cap.err.count("\n") == 1 and cap.out == ""
-    assert _snapshot(files) == before
+    assert snapshot(files) == before
 
 
 def test_the_output_may_not_be_an_input(files, tmp_path, capsys):
@@ -115,28 +110,24 @@ def test_plausibility_warnings_name_the_key(tmp_path, capsys):
         assert capsys.readouterr().err == ""
 
 
-def test_km_orbit_diverges_with_exit_3(tmp_path, capsys):
+def test_km_orbit_diverges_with_exit_3(tmp_path):
     """The issue's case: a = 7000 (km meant) puts the orbit inside the Earth
     with a 0.18 s period; it used to write E_orb drifting by 3.2."""
     text = (ROOT / "scenarios" / "robotic_arm.toml").read_text().replace("a = 8000e3 ", "a = 7000.0 ")
     p = tmp_path / "km.toml"
     p.write_text(text)
-    assert main(["run", str(p), "-o", str(tmp_path / "km.npz"), "-q"]) == 3
-    assert capsys.readouterr().err.splitlines()[-1].startswith("kanechain: RK4 diverged at t = ")
-    assert sorted(q.name for q in tmp_path.iterdir()) == ["km.toml"]
+    assert run_refused(p, "-q", status=3)[-1].startswith("kanechain: RK4 diverged at t = ")
 
 
-def test_one_giant_step_diverges(tmp_path, capsys):
+def test_one_giant_step_diverges(tmp_path):
     """The issue's case: dt = 100 s in a 60 s run wrote a hub rate of 1e8 rad/s."""
     text = (ROOT / "scenarios" / "robotic_arm.toml").read_text()
     text = text.replace("duration = 300.0", "duration = 60.0").replace("dt = 0.2 ", "dt = 100.0 ")
     p = tmp_path / "big.toml"
     p.write_text(text.replace("output_dt = 1.0", ""))
-    assert main(["run", str(p), "-o", str(tmp_path / "big.npz"), "-q"]) == 3
-    last = capsys.readouterr().err.splitlines()[-1]
+    last = run_refused(p, "-q", status=3)[-1]
     assert last.startswith("kanechain: RK4 diverged at t = 60 s: dt = 100 s exceeds the stability "
                            "limit 0.66")
-    assert not (tmp_path / "big.npz").exists()
 
 
 def test_conservative_run_passes_the_default_tolerance(tmp_path, capsys):

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from kanechain.analysis.verify import drifts
-from kanechain.cli import main
 from kanechain.derivation.model import Actuator, Chain, Model
 from kanechain.scenario import HubState, PointB, Scenario, Simulation
 from kanechain.scenario.body_loads import BodyLoad
@@ -25,6 +24,7 @@ from kanechain.scenario.loader import from_dict
 from kanechain.simulation.integrate import IntegrationError, build, initial_state, run
 
 from .support import scenario_script
+from .support.cli import run_refused
 from .support.scenarios import random_scenario
 
 
@@ -237,18 +237,15 @@ v_CN_N = [0.0, 0.0, 0.0]
 """
 
 
-def test_a_failing_run_exits_3_with_one_line(tmp_path, capsys):
+def test_a_failing_run_exits_3_with_one_line(tmp_path):
     """Dropped straight at the Earth's center, the orbit ends in a collision at
     t = pi/2 sqrt(r^3 / (2 mu)) = 1030 s: the step size collapses there."""
     p = tmp_path / "falling.toml"
     p.write_text(FALLING)
-    out = tmp_path / "out.npz"
-    assert main(["run", str(p), "-o", str(out), "-q"]) == 3
-    err = capsys.readouterr().err.strip().splitlines()
+    err = run_refused(p, "-q", status=3)
     assert len(err) == 1 and err[0].startswith("kanechain: ") and "RADAU5" in err[0], err
     t_hit = np.pi / 2 * np.sqrt(7000e3 ** 3 / (2 * 3.986004415e14))
     t_fail = float(err[0].split("at t = ")[1].split(" s")[0])
     assert abs(t_fail - t_hit) < 1.0
-    assert not out.exists()
     with pytest.raises(IntegrationError):
         run(from_dict(tomllib.loads(FALLING)))

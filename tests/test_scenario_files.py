@@ -6,18 +6,17 @@ status 2 and no file (not even a temporary one) is left behind."""
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from kanechain.cli import main
 from kanechain.derivation.model import Body, Chain, Hinge, Hub, Model, ModelError
 from kanechain.simulation.integrate import run
 from kanechain.scenario.loader import load
 from kanechain.scenario import CenterOfMass, Gravity, HubState, Scenario, Simulation
+
+from .support.cli import run_refused
 
 # The example of docs/scenario-format.md, read from it (comments included).
 SPEC_EXAMPLE = re.search(r"## Example\n\n```toml\n(.*?)```", (Path(__file__).resolve().parents[1]
@@ -233,7 +232,7 @@ def test_bad_input_cases_are_one_per_check():
 
 
 @pytest.mark.parametrize("case", BAD, ids=[c[0] for c in BAD])
-def test_bad_input_names_file_table_and_key(case, tmp_path, capsys):
+def test_bad_input_names_file_table_and_key(case, tmp_path):
     _, edits, where, fragment = case
     src = write(tmp_path, "bad.toml", edit(BASE, *edits))
     with pytest.raises(ModelError) as info:
@@ -242,27 +241,17 @@ def test_bad_input_names_file_table_and_key(case, tmp_path, capsys):
     assert info.value.source == "bad.toml"
     text = str(info.value)
     assert text.startswith(f"bad.toml: {where}: ") and fragment in text and "\n" not in text
-    out = tmp_path / "out.npz"
-    assert main(["run", str(src), "-o", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert err.strip().splitlines() == [f"kanechain: {text}"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"], "something was written"
+    assert run_refused(src) == [f"kanechain: {text}"]
 
 
 def test_exit_status_2_from_the_command(tmp_path):
     src = write(tmp_path, "arm.toml", edit(BASE, ("s_hat_S = [0.0, 0.0, 1.0]", "s_hat_S = [0.0, 0.0, 0.0]")))
-    out = tmp_path / "out.npz"
-    p = subprocess.run([sys.executable, "-m", "kanechain.cli", "run", str(src), "-o", str(out)],
-                       capture_output=True, text=True, cwd=tmp_path)
-    assert p.returncode == 2
-    assert p.stderr.strip() == "kanechain: arm.toml: arm.body[2].s_hat_S: axis has zero length"
-    assert not out.exists()
+    assert run_refused(src, process=True) == ["kanechain: arm.toml: arm.body[2].s_hat_S: axis has zero length"]
 
 
-def test_missing_file_is_bad_input(tmp_path, capsys):
-    assert main(["run", str(tmp_path / "nope.toml"), "-o", str(tmp_path / "o.npz")]) == 2
-    assert capsys.readouterr().err == f"kanechain: scenario {tmp_path / 'nope.toml'}: no such file\n"
-    assert list(tmp_path.iterdir()) == []
+def test_missing_file_is_bad_input(tmp_path):
+    missing = tmp_path / "nope.toml"
+    assert run_refused(missing) == [f"kanechain: scenario {missing}: no such file"]
 
 
 def test_python_api_builds_the_same_run_as_the_file(tmp_path):

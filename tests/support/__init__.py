@@ -12,6 +12,10 @@ installed package (``kanechain`` ships none of this).
 - ``panel``, ``kernel_chain``: the benchmark's flexible-panel models;
 - ``dask_faults``: a Dask worker plugin that kills its worker as a given
   campaign batch begins executing (the worker-kill test).
+- ``cli``: the ``kanechain`` command called in this process with its output
+  captured, a folder's contents as digests, and ``run_refused``, the bad-scenario
+  tests' one check of exit status, whole lines on standard error and nothing
+  written.
 
 The benchmarks (run as ``python -m benchmarks.<name>`` from the repository
 root) import these as ``tests.support.<name>``; no test imports
