@@ -43,10 +43,11 @@ def input_file(path: str, arg: str) -> tuple[Path, str]:
         raise Misuse(f"{arg} {path}: cannot read: {err.strerror}") from None
 
 
-def scenario_input(path: str, arg: str = "scenario") -> Path:
+def scenario_input(path: str, arg: str = "scenario", what: str = "a scenario file") -> Path:
+    """An existing text file: a scenario, or ``what`` (a dispersion file), TOML."""
     p, kind = input_file(path, arg)
     if kind != "text":
-        raise Misuse(f"{arg} {path}: is {KIND_TEXT[kind]}, not a scenario file (TOML text)")
+        raise Misuse(f"{arg} {path}: is {KIND_TEXT[kind]}, not {what} (TOML text)")
     return p
 
 
@@ -89,13 +90,28 @@ def output_file(path: str, arg: str, suffixes, inputs=()) -> Path:
                      f"{', '.join(suffixes)})")
     if p.exists() and not p.is_file():
         raise Misuse(f"{arg} {path}: exists and is not a regular file")
+    _not_an_input(p, arg, path, inputs)
+    _in_writable_folder(p, arg, path)
+    return p
+
+
+def _in_writable_folder(p: Path, arg: str, path: str) -> None:
     folder = p.parent
     if not folder.exists():
         raise Misuse(f"{arg} {path}: folder {folder} does not exist")
     if not folder.is_dir():
         raise Misuse(f"{arg} {path}: {folder} is not a folder")
-    _not_an_input(p, arg, path, inputs)
     _writable_folder(folder, arg, path)
+
+
+def new_folder(path: str, arg: str, hint: str = "") -> Path:
+    """A folder the command creates whole (a campaign): absent or empty, in an
+    existing folder it can write in.  ``hint`` follows the refusal of one
+    that exists."""
+    p = Path(path)
+    if p.exists() and not (p.is_dir() and not any(p.iterdir())):
+        raise Misuse(f"{arg} {path}: exists{hint}")
+    _in_writable_folder(p, arg, path)
     return p
 
 
@@ -104,7 +120,7 @@ def output_folder(path: str, arg: str, names, inputs=()) -> Path:
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise Misuse(f"{arg} {path}: is an existing file, not a folder (this command writes "
-                     f"{', '.join(names)} into a folder)")
+                     f"{', '.join(names) or 'its files'} into a folder)")
     base = p
     while not base.exists():
         base = base.parent

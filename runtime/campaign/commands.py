@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import arguments
 from ..atomic import atomic_path
 from ..analysis.advice import drift_tolerance
 from ..derivation.model import ModelError
-from ..scenario.loader import from_dict
+from ..scenario.loader import from_dict, read_document
 from ..simulation.integrate import run as integrate
 from ..simulation.trajectory import Trajectory
 
@@ -98,16 +99,14 @@ def cmd_run(args) -> int:
         if value < low:
             raise ModelError(flag, f"must be >= {low}, got {value}")
     workers = _workers(args)
-    out = Path(args.output)
-    if out.exists() and not (out.is_dir() and not any(out.iterdir())):
-        raise ModelError("-o", f"{out} exists (to finish a campaign there: kanechain mc resume {out})")
-    if not out.parent.is_dir():
-        raise ModelError("-o", f"folder {str(out.parent)!r} does not exist")
-    doc = _read_toml(Path(args.scenario))
+    src = arguments.scenario_input(args.scenario)
+    disp_path = arguments.scenario_input(args.dispersions, "--dispersions", "a dispersion file")
+    out = arguments.new_folder(args.output, "-o", _resume_hint(args.output))
+    doc = read_document(src)
     try:
         from_dict(doc)
     except ModelError as err:
-        raise err.with_source(Path(args.scenario).name) from None
+        raise err.with_source(src.name) from None
     if args.output_dt is not None:
         doc["simulation"]["output_dt"] = args.output_dt
         try:
@@ -116,15 +115,14 @@ def cmd_run(args) -> int:
             raise ModelError("--output-dt", err.message) from None
     text = tomli_w.dumps(doc)
     assert tomllib.loads(text) == doc, "the scenario document does not round-trip through TOML"
-    disp_path = Path(args.dispersions)
     try:
-        disp_text = disp_path.read_text()
+        disp_text = disp_path.read_text(encoding="utf-8")
     except OSError as err:
         raise ModelError("(file)", f"cannot read: {err.strerror}", str(disp_path)) from None
-    except UnicodeDecodeError:
-        raise ModelError("(file)", "not a text file", str(disp_path)) from None
-    keep = (tuple(channel_shapes(doc)) if args.keep is None
-            else tuple(k.strip() for k in args.keep.split(",") if k.strip()))
+    except UnicodeDecodeError as err:
+        raise ModelError("(file)", f"not a dispersion file: byte {err.start} is not UTF-8 text "
+                                   "(a TOML file is UTF-8)", disp_path.name) from None
+    keep = tuple(channel_shapes(doc)) if args.keep is None else _keep(args.keep)
     campaign = Campaign(text, disp_text, disp_path.name, args.seed, args.runs, keep)
     prepared = prepare(campaign)
     client = _client(args)
@@ -162,17 +160,21 @@ def _client(args):
     return None if args.scheduler is None else connect(args.scheduler)
 
 
-def _read_toml(path: Path) -> dict:
-    import tomllib
+def _keep(text: str) -> tuple[str, ...]:
+    """--keep's channel names, in order, each once."""
+    names = tuple(dict.fromkeys(k.strip() for k in text.split(",") if k.strip()))
+    if not names:
+        raise ModelError("--keep", f"no channel named in {text!r} (comma-separated trajectory "
+                                   "keys, e.g. theta,sigma_BN)")
+    return names
 
 
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
-        raise ModelError("(syntax)", f"not valid TOML: {err}", path.name) from None
-    except OSError as err:
-        raise ModelError("(file)", f"cannot read: {err.strerror}", str(path)) from None
+def _resume_hint(out: str) -> str:
+    from .store import is_campaign
+
+    if is_campaign(Path(out)):
+        return f" (to finish a campaign there: kanechain mc resume {out})"
+    return " and is not an empty folder (mc run creates the campaign folder)"
 
 
 MAX_REPORTED = 10  # failed runs named on the terminal; all are in summary.csv
@@ -269,9 +271,8 @@ def _scenario_text(out: str, run: int) -> tuple[str, dict]:
 
 
 def cmd_scenario(args) -> int:
-
+    path = _output(args.output, args.out, ".toml")
     text, _ = _scenario_text(args.out, args.run)
-    path = _output(args.output)
     with atomic_path(path) as tmp:
         Path(tmp).write_text(text)
     print(f"wrote {path}")
@@ -281,10 +282,10 @@ def cmd_scenario(args) -> int:
 def cmd_trajectory(args) -> int:
     from .draws import scenario_document
 
+    path = _output(args.output, args.out, ".npz")
     store, prepared, meta, values = _run_record(args.out, args.run)
     if meta["status"] != "ok":
         raise ModelError("RUN", f"run {args.run} has no trajectory: {meta['status']}")
-    path = _output(args.output)
     layout = store.channels
     scenario = from_dict(scenario_document(prepared.nominal, prepared.dispersions, values or []))
     if {name for name, _ in layout} != set(prepared.all_channels):
@@ -312,12 +313,15 @@ def cmd_trajectory(args) -> int:
     return 0
 
 
-def _output(name: str) -> Path:
+def _campaign_files(out: str) -> list[Path]:
+    """The files of the campaign folder OUT: inputs no output may replace."""
+    folder = Path(out)
+    return [p for p in folder.iterdir() if p.is_file()] if folder.is_dir() else []
 
-    path = Path(name)
-    if not path.parent.is_dir():
-        raise ModelError("-o", f"folder {str(path.parent)!r} does not exist")
-    return path
+
+def _output(name: str, out: str, suffix: str) -> Path:
+    """The -o file of mc scenario / trajectory: a ``suffix`` file, not one of OUT's."""
+    return arguments.output_file(name, "-o", (suffix,), inputs=_campaign_files(out))
 
 
 # -- mc summary --------------------------------------------------------------
@@ -327,6 +331,15 @@ def cmd_summary(args) -> int:
     from .store import Store
 
     store = Store(args.out)
+    if args.worst < 0:
+        raise ModelError("--worst", f"must be >= 0, got {args.worst}")
+    if args.worst_by not in store.final_columns:
+        raise ModelError("--worst-by", f"no column {args.worst_by!r} (columns: "
+                                       f"{', '.join(store.final_columns)})")
+    if args.plot:
+        from .figures import FILES
+
+        arguments.output_folder(args.plot, "--plot", FILES, inputs=_campaign_files(args.out))
     t = statistics.table(store)
     ok = t.ok
     failures = [(int(r), s) for r, s in zip(t.runs, t.status) if s != "ok"]
@@ -342,9 +355,6 @@ def cmd_summary(args) -> int:
         print("\ndispersed values over all runs:")
         print(statistics.describe(t.value_columns, t.values))
     if args.worst > 0 and ok.any():
-        if args.worst_by not in t.final_columns:
-            raise ModelError("--worst-by", f"no column {args.worst_by!r} (columns: "
-                                           f"{', '.join(t.final_columns)})")
         print(f"\nworst {min(args.worst, int(ok.sum()))} runs by |{args.worst_by}|:")
         for run, score in statistics.worst(t, args.worst_by, args.worst):
             i = int(np.flatnonzero(t.runs == run)[0])

@@ -21,6 +21,7 @@ a single run that did is recorded as failed.
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 from collections import deque
@@ -121,16 +122,36 @@ def connect(scheduler: str):
     """A Dask client for a ``tcp://host:port`` address or a scheduler file."""
     from distributed import Client
 
-    is_file = Path(scheduler).is_file()
-    if not is_file and "://" not in scheduler:
-        raise ModelError("--scheduler", f"{scheduler}: no such scheduler file (or give an "
-                                        "address, tcp://host:port)")
+    address = _scheduler_address(scheduler)
     try:
-        if is_file:
-            return Client(scheduler_file=scheduler, timeout=CONNECT_TIMEOUT)
-        return Client(scheduler, timeout=CONNECT_TIMEOUT)
-    except (OSError, TimeoutError, ValueError, KeyError) as err:
+        return Client(address, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError) as err:
         raise ModelError("--scheduler", f"cannot connect to {scheduler}: {err}") from None
+    except Exception as err:  # noqa: BLE001 - whatever a server that is no scheduler sends back
+        raise ModelError("--scheduler", f"cannot connect to {scheduler}: what answered at "
+                                        f"{address} is not a Dask scheduler "
+                                        f"({type(err).__name__}: {err})") from None
+
+
+def _scheduler_address(scheduler: str) -> str:
+    """The address of ``--scheduler``: itself, or the ``address`` of the scheduler
+    file it names (the JSON ``dask scheduler --scheduler-file`` writes)."""
+    path = Path(scheduler)
+    if not path.is_file():
+        if "://" not in scheduler:
+            raise ModelError("--scheduler", f"{scheduler}: no such scheduler file (or give an "
+                                            "address, tcp://host:port)")
+        return scheduler
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        info = None
+    address = info.get("address") if isinstance(info, dict) else None
+    if not (isinstance(address, str) and "://" in address):
+        raise ModelError("--scheduler", f"{scheduler}: not a scheduler file (the JSON with the "
+                                        "scheduler's \"address\" that dask scheduler "
+                                        "--scheduler-file writes)")
+    return address
 
 
 def run_dask(prepared: Prepared, store: Store, batches: list[list[int]], client,

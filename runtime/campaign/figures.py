@@ -106,14 +106,19 @@ def histograms(columns: list[str], X: np.ndarray, title: str, path: Path,
     return finish(fig, title, path)
 
 
+# what all_figures may write into its folder (mc summary checks the folder takes them first)
+FILES = ("mc_hinges.png", "mc_hub.png", "mc_final_histograms.png", "mc_dispersed_histograms.png")
+
+
 def all_figures(store: Store, t: statistics.Table, folder) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     runs = t.runs[t.ok]
-    out = [hinge_envelopes(store, runs, folder / "mc_hinges.png"),
-           hub_envelopes(store, runs, folder / "mc_hub.png"),
+    hinges, hub, finals, values = (folder / name for name in FILES)
+    out = [hinge_envelopes(store, runs, hinges),
+           hub_envelopes(store, runs, hub),
            histograms(t.final_columns, t.finals[t.ok], f"final-state figures, {len(runs)} runs",
-                      folder / "mc_final_histograms.png", only=HEADLINE),
+                      finals, only=HEADLINE),
            histograms(t.value_columns, t.values, f"dispersed values, {len(t.runs)} runs",
-                      folder / "mc_dispersed_histograms.png")]
+                      values)]
     return [p for p in out if p is not None]

@@ -62,15 +62,13 @@ SCHEMA = Keys("Top level", ("name",), tables={
 
 # -- file -> dataclasses -----------------------------------------------------
 
-def load(path) -> Scenario:
-    """Read and check a scenario file; every error names the file."""
+def read_document(path) -> dict:
+    """A scenario file's TOML document, the dict ``from_dict`` takes; a file
+    that is not readable UTF-8 TOML is one ModelError naming it."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-        return from_dict(data, path.parent)
-    except ModelError as err:
-        raise err.with_source(path.name) from None
+            return tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise ModelError("(syntax)", f"not valid TOML: {err}", path.name) from None
     except UnicodeDecodeError as err:
@@ -78,12 +76,22 @@ def load(path) -> Scenario:
                                    "(a TOML file is UTF-8)", path.name) from None
     except RecursionError:
         raise ModelError("(syntax)", "nested too deeply to read", path.name) from None
+    except OSError as err:
+        raise ModelError("(file)", f"cannot read: {err.strerror}", str(path)) from None
+
+
+def load(path) -> Scenario:
+    """Read and check a scenario file; every error names the file."""
+    path = Path(path)
+    data = read_document(path)
+    try:
+        return from_dict(data, path.parent)
+    except ModelError as err:
+        raise err.with_source(path.name) from None
     except (np.linalg.LinAlgError, OverflowError, FloatingPointError):
         # finite numbers whose products leave double precision (a length of 1e300 m)
         raise ModelError("(model)", "the model's numbers overflow double precision in its checks "
                                     "(a mass, length or inertia far out of range?)", path.name) from None
-    except OSError as err:
-        raise ModelError("(file)", f"cannot read: {err.strerror}", str(path)) from None
 
 
 def from_dict(data: dict, folder: Path | None = None) -> Scenario:

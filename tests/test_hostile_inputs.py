@@ -1,0 +1,174 @@
+"""Hostile and newcomer input the other suites do not reach: every case is
+one ``kanechain: ...`` line with exit status 2 (or the documented status),
+no traceback, nothing written and no file the user had changed.
+
+Each case here failed before its fix: a traceback, a message naming the
+wrong file or key, a silently accepted file or value, or an output written
+over a campaign's own files.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import socket
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kanechain.cli import main
+
+DATA = Path(__file__).resolve().parent / "data"
+MC_SCENARIO = DATA / "mc_tiny.toml"
+MC_DISPERSIONS = DATA / "mc_tiny_disp.toml"
+
+def call(argv) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main([str(a) for a in argv])
+    return rc, out.getvalue(), err.getvalue()
+
+
+def snapshot(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file()
+            else "dir" for p in sorted(folder.rglob("*"))}
+
+
+def refused(argv, folder: Path, message: str) -> None:
+    """``argv`` exits 2 with the one line ``kanechain: <message>...``, and
+    ``folder`` is as it was, byte for byte."""
+    before = snapshot(folder)
+    rc, out, err = call(argv)
+    assert rc == 2, (rc, out, err)
+    assert "Traceback" not in err and err.count("\n") == 1, err
+    assert err.startswith(f"kanechain: {message}"), err
+    assert snapshot(folder) == before
+
+
+# -- mc run: its files ------------------------------------------------------
+
+def _mc_run(tmp_path, scenario=MC_SCENARIO, disp=MC_DISPERSIONS, out="out", *extra):
+    return ["mc", "run", scenario, "--dispersions", disp, "-n", "2", "--seed", "1",
+            "-o", tmp_path / out, "-q", "--workers", "1", *extra]
+
+
+@pytest.mark.parametrize("name, data, message", [
+    # these three were a UnicodeDecodeError traceback (exit 1)
+    ("latin1.toml", "name = \"caf\xe9\"\n".encode("latin-1"),
+     "latin1.toml: (file): not a scenario file: byte 11 is not UTF-8 text"),
+    ("garbage.toml", b"\xe9\x00\xff\xfe" * 16, "garbage.toml: (file): not a scenario file: byte 0"),
+    ("t.npz", b"PK\x03\x04" + b"\xd9" * 60, "scenario {d}/t.npz: is an .npz archive"),
+])
+def test_mc_run_refuses_a_scenario_that_is_not_toml_text(name, data, message, tmp_path):
+    (tmp_path / name).write_bytes(data)
+    refused(_mc_run(tmp_path, scenario=tmp_path / name), tmp_path, message.format(d=tmp_path))
+
+
+@pytest.mark.parametrize("name, data, message", [
+    ("d.npz", b"PK\x03\x04" + b"\xd9" * 60, "--dispersions {d}/d.npz: is an .npz archive (a trajectory?), "
+                                           "not a dispersion file (TOML text)"),
+    ("d.toml", b"key = \"\xff\"\n", "d.toml: (file): not a dispersion file: byte 7 is not UTF-8 text"),
+])
+def test_mc_run_refuses_a_dispersion_file_that_is_not_toml_text(name, data, message, tmp_path):
+    (tmp_path / name).write_bytes(data)
+    refused(_mc_run(tmp_path, disp=tmp_path / name), tmp_path, message.format(d=tmp_path))
+
+
+def test_mc_run_names_the_output_it_cannot_write(tmp_path):
+    # was "cannot write /proc/.out.dgyu8042: ...", a temporary name, after the scenario's checks
+    refused(_mc_run(tmp_path, out="/proc/out"), tmp_path, "-o /proc/out: cannot write in /proc")
+    (tmp_path / "notes.txt").write_text("a user's file\n")
+    refused(_mc_run(tmp_path, out="notes.txt"), tmp_path,
+            f"-o {tmp_path}/notes.txt: exists and is not an empty folder")
+
+
+def test_mc_run_refuses_an_empty_keep(tmp_path):
+    # --keep , stored a campaign of times only, exit 0
+    refused(_mc_run(tmp_path, MC_SCENARIO, MC_DISPERSIONS, "out", "--keep", ","), tmp_path,
+            "--keep: no channel named in ','")
+
+
+# -- mc --scheduler: fail fast, one line ------------------------------------------
+
+@pytest.fixture
+def not_a_scheduler():
+    """A TCP server that answers every connection with bytes no Dask scheduler sends."""
+    server = socket.create_server(("127.0.0.1", 0))
+    stop = threading.Event()
+
+    def serve():
+        server.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                continue
+            with conn:
+                with contextlib.suppress(OSError):
+                    conn.sendall(b"HTTP/1.1 400 Bad Request\r\n\r\n" + b"\xff" * 64)
+                    conn.recv(1024)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    stop.set()
+    thread.join()
+    server.close()
+
+
+def test_a_server_that_is_no_scheduler_is_one_line(not_a_scheduler, tmp_path):
+    # was a numpy MemoryError traceback (the reply read as a frame length of exabytes)
+    refused(_mc_run(tmp_path)[:-2] + ["--scheduler", not_a_scheduler], tmp_path,
+            f"--scheduler: cannot connect to {not_a_scheduler}: what answered at")
+
+
+@pytest.mark.parametrize("text", ["[simulation\n", '{"type": "Scheduler"}', '{"address": 5}'])
+def test_a_scheduler_file_without_an_address_is_one_line(text, tmp_path):
+    # a TOML file given as the scheduler file was an AssertionError traceback
+    (tmp_path / "cluster.json").write_text(text)
+    argv = _mc_run(tmp_path)[:-2] + ["--scheduler", tmp_path / "cluster.json"]
+    refused(argv, tmp_path, f"--scheduler: {tmp_path}/cluster.json: not a scheduler file")
+
+
+# -- mc scenario / trajectory / summary: outputs ------------------------------------
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("mc") / "camp"
+    rc, _, err = call(["mc", "run", MC_SCENARIO, "--dispersions", MC_DISPERSIONS, "-n", "1",
+                       "--seed", "3", "-o", out, "-q", "--workers", "1"])
+    assert rc == 0, err
+    return out
+
+
+@pytest.mark.parametrize("command, target, message", [
+    # each of these overwrote the campaign's own file, exit 0
+    ("scenario", "scenario.toml", "-o {out}/scenario.toml: is the input file"),
+    ("scenario", "campaign.toml", "-o {out}/campaign.toml: is the input file"),
+    ("scenario", "dispersions.toml", "-o {out}/dispersions.toml: is the input file"),
+    # these wrote a trajectory or a scenario under any name
+    ("trajectory", "summary.csv", "-o {out}/summary.csv: cannot write a '.csv' file (this command writes .npz)"),
+    ("trajectory", "../run.toml", "-o {out}/../run.toml: cannot write a '.toml' file"),
+    ("scenario", "../run.npz", "-o {out}/../run.npz: cannot write a '.npz' file (this command writes .toml)"),
+    # was "cannot write .../.x.2ge2ewyt.tmp: Is a directory"
+    ("scenario", "runs.zarr", "-o {out}/runs.zarr: is an existing folder"),
+])
+def test_mc_outputs_are_checked_like_the_other_commands(campaign, command, target, message):
+    refused(["mc", command, campaign, "0", "-o", campaign / target], campaign.parent,
+            message.format(out=campaign))
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--worst", "-3"], "--worst: must be >= 0, got -3"),
+    # a misspelled column was ignored when no worst runs were listed
+    (["--worst", "0", "--worst-by", "final.atitude_error"], "--worst-by: no column 'final.atitude_error'"),
+    # was "cannot write x: File exists" after the statistics were printed
+    (["--plot", "{out}/summary.csv"], "--plot {out}/summary.csv: is an existing file, not a folder"),
+    (["--plot", "/proc/figs"], "--plot /proc/figs: cannot write in /proc"),
+])
+def test_mc_summary_checks_its_arguments_before_printing(campaign, extra, message):
+    argv = ["mc", "summary", campaign, *[a.format(out=campaign) for a in extra]]
+    refused(argv, campaign.parent, message.format(out=campaign))
