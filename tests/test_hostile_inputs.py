@@ -172,3 +172,86 @@ def test_mc_outputs_are_checked_like_the_other_commands(campaign, command, targe
 def test_mc_summary_checks_its_arguments_before_printing(campaign, extra, message):
     argv = ["mc", "summary", campaign, *[a.format(out=campaign) for a in extra]]
     refused(argv, campaign.parent, message.format(out=campaign))
+
+
+# -- scenario files: values the loader let through, keys it named wrongly ----------
+
+NOMINAL = MC_SCENARIO.read_text().replace("duration = 2.0", "duration = 0.05")
+PROFILE = 'theta_final = 0.5\na = 0.5\nT_s = 0.2\n'
+HUB = "[hub]\n"
+
+
+@pytest.mark.parametrize("old, new, message", [
+    # a non-finite profile parameter ran, and ended as "RK4 diverged" (exit 3) or a singular mass matrix
+    (PROFILE, PROFILE.replace("0.5\na", "nan\na"), "arm.body[2].profile.theta_final: is not finite"),
+    (PROFILE, PROFILE + "theta_0 = -inf\n", "arm.body[2].profile.theta_0: is not finite"),
+    (PROFILE, PROFILE + "t_start = inf\n", "arm.body[2].profile.t_start: is not finite"),
+    ('type = "smoothed_bang_bang"\n' + PROFILE, 'type = "constant"\ntheta_ref = nan\n',
+     "arm.body[2].profile.theta_ref: is not finite"),
+    # an infinite torque at a knot was reported as the knot times (input.motor[1].u.t)
+    (HUB, '[[input.motor]]\ndof = "arm.body[1]"\nt = [0, 1]\nu = [0, inf]\n' + HUB,
+     "input.motor[1].u: must be finite numbers (knot 2: [inf])"),
+    (HUB, '[[input.motor]]\ndof = "arm.body[1]"\nt = [1, 0]\nu = [0, 1]\n' + HUB,
+     "input.motor[1].t: knot times must increase"),
+    (HUB, '[[load]]\nbody = "hub"\n[load.profile]\nt = [0, 1]\nF_N = [[0, 0, 0], [nan, 0, 0]]\n' + HUB,
+     "load[1].profile.F_N: must be finite numbers (knot 2: [nan, 0.0, 0.0])"),
+    # was input.hub.csv.csv
+    (HUB, '[input.hub]\ncsv = "nope.csv"\n' + HUB, "input.hub.csv: cannot read"),
+    # two contradictory lock events at one time: the later in the file won, silently
+    (HUB, '[[input.lock]]\ndof = "arm.body[1]"\nt = 0.02\nlocked = true\n'
+          '[[input.lock]]\ndof = "arm.body[1]"\nt = 0.02\nlocked = false\n' + HUB,
+     "input.lock.arm.body[1]: two lock events at t = 0.02 for one hinge"),
+    # a body listed twice was written twice, as two bodies
+    (HUB, '[output]\nbodies = ["arm.body[1]", "arm.body[1]"]\n' + HUB,
+     "output.bodies: 'arm.body[1]' is listed twice"),
+])
+def test_bad_values_name_their_key(old, new, message, tmp_path):
+    assert old in NOMINAL
+    (tmp_path / "s.toml").write_text(NOMINAL.replace(old, new, 1))
+    refused(["run", tmp_path / "s.toml", "-o", tmp_path / "out.npz", "-q"], tmp_path,
+            f"s.toml: {message}")
+
+
+def test_a_knots_file_that_is_not_utf8_is_named_not_the_scenario(tmp_path):
+    # was "s.toml: (file): not a scenario file: byte 0 is not UTF-8 text"
+    (tmp_path / "u.csv").write_bytes(b"t,u\n0,1\n1,\xff\n")
+    (tmp_path / "s.toml").write_text(NOMINAL.replace(
+        HUB, '[[input.motor]]\ndof = "arm.body[1]"\ncsv = "u.csv"\n' + HUB, 1))
+    refused(["run", tmp_path / "s.toml", "-o", tmp_path / "out.npz", "-q"], tmp_path,
+            f"s.toml: input.motor[1].csv: {tmp_path}/u.csv: byte 10 is not UTF-8 text")
+
+
+# -- trajectory files: wrong dtypes, scalars, times, format ------------------------
+
+@pytest.fixture(scope="module")
+def trajectory(tmp_path_factory) -> dict:
+    folder = tmp_path_factory.mktemp("traj")
+    (folder / "s.toml").write_text(NOMINAL)
+    rc, _, err = call(["run", folder / "s.toml", "-o", folder / "t.npz", "-q"])
+    assert rc == 0, err
+    with np.load(folder / "t.npz") as data:
+        return dict(data)
+
+
+@pytest.mark.parametrize("key, value, message", [
+    # each of these was read: a cast (complex, bool), a NaN tolerance that failed every
+    # quantity (exit 1), a format this kanechain does not know, times out of order (exit 0) ...
+    ("E_rot", lambda a: a + 1j, "E_rot: expected numbers, got an array of complex128"),
+    ("E_rot", lambda a: a > 0, "E_rot: expected numbers, got an array of bool"),
+    ("drift_tol", lambda a: np.full(4, np.nan), "drift_tol: expected 4 tolerances > 0, got [nan, nan, nan, nan]"),
+    ("drift_tol", lambda a: -a, "drift_tol: expected 4 tolerances > 0"),
+    ("format", lambda a: np.int64(2), "format: this kanechain reads trajectory format 1, the file is format 2"),
+    ("t", lambda a: a[::-1].copy(), "t: times must be finite and increase (row 2:"),
+    ("t", lambda a: np.where(a > 0.0, np.nan, a), "t: times must be finite and increase (row 2: nan after 0.0)"),
+    ("steps", lambda a: np.float64(2.7), "steps: expected an integer >= 0, got 2.7"),
+    ("dof_labels", lambda a: np.arange(len(a)), "dof_labels: expected strings, got an array of int64"),
+    # ... or one line that named no key
+    ("E_rot", lambda a: a.astype(str), "E_rot: expected numbers, got an array of <U"),
+    ("m_sc", lambda a: np.array([1.0, 2.0]), "m_sc: expected a single value, got shape (2,)"),
+    ("nonconservative", lambda a: np.str_("x"), "nonconservative: expected a 1-D array of strings"),
+])
+@pytest.mark.parametrize("command", ["verify", "plot"])
+def test_a_damaged_trajectory_names_its_key(trajectory, key, value, message, command, tmp_path):
+    np.savez(tmp_path / "t.npz", **{**trajectory, key: value(trajectory[key])})
+    argv = [command, tmp_path / "t.npz", *(["-q"] if command == "verify" else ["-o", tmp_path / "figs"])]
+    refused(argv, tmp_path, f"t.npz: {message}")

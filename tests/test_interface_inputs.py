@@ -120,7 +120,7 @@ def test_csv_profile_equals_the_inline_one(tmp_path):
 
 @pytest.mark.parametrize("text, where, what", [
     ('[[input.motor]]\ndof = "rw.body[2]"\nt = [0, 1]\nu = [0, 1]', "input.motor.rw.body[2]", "no such hinge"),
-    ('[[input.motor]]\ndof = "rw.body[1]"\nt = [0, 1, 1]\nu = [0, 1, 2]', "input.motor[1].u", "increase"),
+    ('[[input.motor]]\ndof = "rw.body[1]"\nt = [0, 1, 1]\nu = [0, 1, 2]', "input.motor[1].t", "increase"),
     ('[[input.motor]]\ndof = "rw.body[1]"\nt = [0, 1]\nu = [0, "a"]', "input.motor[1].u", "array of numbers"),
     ('[[input.motor]]\ndof = "rw.body[1]"\nt = [0, 1]', "input.motor[1].u", "missing"),
     ('[[input.motor]]\ndof = "rw.body[1]"\ncsv = "nope.csv"', "input.motor[1].csv", "cannot read"),

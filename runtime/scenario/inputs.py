@@ -40,8 +40,11 @@ class Linear:
             v = v.reshape(-1, 1)
         if len(t) < 1:
             raise ModelError("t", "a profile needs at least one knot")
-        if not np.all(np.isfinite(t)) or not np.all(np.isfinite(v)):
+        if not np.all(np.isfinite(t)):
             raise ModelError("t", "knots must be finite numbers")
+        if not np.all(np.isfinite(v)):
+            k = int(np.argmax(~np.all(np.isfinite(v.reshape(len(v), -1)), axis=1))) + 1
+            raise ModelError("values", f"must be finite numbers (knot {k}: {v[k - 1].tolist()})")
         if np.any(np.diff(t) <= 0.0):
             k = int(np.argmax(np.diff(t) <= 0.0)) + 2
             raise ModelError("t", f"knot times must increase (knot {k}: {t[k - 1]} after {t[k - 2]})")
@@ -106,6 +109,11 @@ class Inputs:
     def __post_init__(self):
         object.__setattr__(self, "motor", dict(self.motor or {}))
         object.__setattr__(self, "events", tuple(sorted(self.events, key=lambda e: e.t)))
+        seen = set()
+        for ev in self.events:
+            if (ev.dof, ev.t) in seen:   # which one holds would be the order of the file
+                raise ModelError(f"lock.{ev.dof}", f"two lock events at t = {ev.t} for one hinge")
+            seen.add((ev.dof, ev.t))
         for key in ("hub_torque", "hub_force"):
             prof = getattr(self, key)
             if prof is not None and prof.width != 3:
@@ -138,6 +146,9 @@ def read_csv_columns(path, columns: int) -> tuple[np.ndarray, np.ndarray]:
         text = open(path, encoding="utf-8").read().splitlines()
     except OSError as err:
         raise ModelError("csv", f"cannot read {path}: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise ModelError("csv", f"{path}: byte {err.start} is not UTF-8 text "
+                                "(a CSV file of knots is read as UTF-8)") from None
     rows = []
     for lineno, line in enumerate(text, start=1):
         line = line.strip()

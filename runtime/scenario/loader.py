@@ -190,12 +190,11 @@ def _knots(t: Table, keys: tuple, folder: Path) -> dict:
             if t.has(other):
                 raise ModelError(t.key(other), "give the knots or a csv file, not both")
         name = t.string("csv")
-        with within(t.key("csv")):
+        with within(t.where):   # its errors name t.csv and the file's line
             times, values = read_csv_columns(folder / name, sum(width.values()))
         out, col = {}, 0
         for key in keys:
-            with within(t.key("csv")):
-                out[key] = Linear(times, values[:, col:col + width[key]])
+            out[key] = _linear(t, times, values[:, col:col + width[key]], "csv", "csv")
             col += width[key]
         return out
     times = t.numbers("t", None)
@@ -206,9 +205,17 @@ def _knots(t: Table, keys: tuple, folder: Path) -> dict:
     out = {}
     for key in given:
         values = t.numbers(key) if width[key] == 1 else t.rows3(key)
-        with within(t.key(key)):
-            out[key] = Linear(times, values)
+        out[key] = _linear(t, times, values, key)
     return out
+
+
+def _linear(t: Table, times, values, key: str, times_key: str = "t") -> Linear:
+    """The Linear of knots read from table t; an error names the key it came
+    from: ``times_key`` for the times, ``key`` for the values."""
+    try:
+        return Linear(times, values)
+    except ModelError as err:
+        raise ModelError(t.key(times_key if err.where == "t" else key), err.message) from None
 
 
 def _inputs(t: Table, folder: Path) -> Inputs:

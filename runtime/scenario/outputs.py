@@ -93,6 +93,9 @@ class Output:
     def __post_init__(self):
         if self.bodies != "all":
             object.__setattr__(self, "bodies", tuple(self.bodies))
+            twice = next((n for i, n in enumerate(self.bodies) if n in self.bodies[:i]), None)
+            if twice is not None:   # it would be written twice, as two bodies
+                raise ModelError("bodies", f"{twice!r} is listed twice")
         for key in ("wheels", "end_effectors", "panels"):
             object.__setattr__(self, key, tuple(getattr(self, key)))
         names = self.names()

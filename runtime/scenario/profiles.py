@@ -23,11 +23,11 @@ t_b = (-3 T_s + sqrt(0.6 T_s^2 + 4 |delta| / a)) / 2, which needs
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..derivation.model import Hinge
+from ..derivation.model import Hinge, as_scalar
 from ..errors import ScenarioError, within
 
 DEGREE = 5  # highest power of local time in a segment
@@ -76,6 +76,9 @@ class Constant:
 
     theta_ref: float = 0.0
 
+    def __post_init__(self):
+        _finite(self)
+
     def segments(self, theta_initial: float) -> list[Segment]:
         return [Segment(0.0, (self.theta_ref,) + (0.0,) * DEGREE)]
 
@@ -94,6 +97,7 @@ class BangBang:
     t_start: float = 0.0
 
     def __post_init__(self):
+        _finite(self)
         _positive(self.a, "a")
         _nonnegative(self.t_start, "t_start")
 
@@ -122,6 +126,7 @@ class SmoothedBangBang:
     t_start: float = 0.0
 
     def __post_init__(self):
+        _finite(self)
         _positive(self.a, "a")
         _positive(self.T_s, "T_s")
         _nonnegative(self.t_start, "t_start")
@@ -168,6 +173,15 @@ class SmoothedBangBang:
 Profile = Constant | BangBang | SmoothedBangBang
 
 KINDS = {"constant": Constant, "bang_bang": BangBang, "smoothed_bang_bang": SmoothedBangBang}
+
+
+def _finite(profile) -> None:
+    """Every number a profile is given is finite: a NaN or an infinity would
+    reach the loop as the reference itself and end the run as a divergence."""
+    for f in fields(profile):
+        value = getattr(profile, f.name)
+        if value is not None:
+            object.__setattr__(profile, f.name, as_scalar(value, f.name))
 
 
 def _positive(x: float, key: str) -> None:

@@ -164,11 +164,42 @@ def load(path) -> Trajectory:
         raise ModelError("(file)", f"not a readable trajectory file: {why}", path.name) from None
 
 
+# the scalar keys: name -> what they hold (numbers finite, counts >= 0)
+_SCALARS = {"format": "count", "name": "text", "m_sc": "number", "mu": "number",
+            "wall_time": "number", "steps": "count", "rejected": "count"}
+
+
+def _numbers(data, k: str, source: str) -> np.ndarray:
+    """A key's array of real numbers as float (a string, complex or boolean
+    array is an error naming the key, not a cast)."""
+    a = data[k]
+    if a.dtype.kind not in "iuf":
+        raise ModelError(k, f"expected numbers, got an array of {a.dtype}", source)
+    return np.asarray(a, float)
+
+
+def _scalar(data, k: str, source: str):
+    v, what = data[k], _SCALARS[k]
+    if v.shape != ():
+        raise ModelError(k, f"expected a single value, got shape {v.shape}", source)
+    if what == "text":
+        if v.dtype.kind != "U":
+            raise ModelError(k, f"expected a string, got {v.dtype}", source)
+        return str(v)
+    if v.dtype.kind not in ("iu" if what == "count" else "iuf") or not np.isfinite(v) or v < 0:
+        raise ModelError(k, f"expected {'an integer' if what == 'count' else 'a number'} >= 0, "
+                            f"got {v.item()!r}", source)
+    return int(v) if what == "count" else float(v)
+
+
 def _read(data, source: str) -> Trajectory:
     keys = set(data.files)
     for k in list(SPEC_KEYS) + ["dof_names"]:
         if k not in keys:
             raise ModelError(k, "missing from the trajectory file", source)
+    if "format" in keys and _scalar(data, "format", source) != FORMAT:
+        raise ModelError("format", f"this kanechain reads trajectory format {FORMAT}, the file is "
+                                   f"format {data['format'].item()!r}", source)
     t, names = data["t"], data["dof_names"]
     if t.ndim != 1 or t.shape[0] == 0:
         raise ModelError("t", f"expected a non-empty 1-D array, got shape {t.shape}", source)
@@ -178,11 +209,18 @@ def _read(data, source: str) -> Trajectory:
     K, n = t.shape[0], names.shape[0]
     out = {}
     for k, cols in SPEC_KEYS.items():
-        a = np.asarray(data[k], float)
+        a = _numbers(data, k, source)
         want = (K,) if cols is None else (K, n if cols == "n" else cols)
         if a.shape != want:
             raise ModelError(k, f"expected shape {want}, got {a.shape}", source)
         out[k] = a
+    # the rows a run records are at increasing times (also a --keep-partial file's)
+    bad = ~np.isfinite(out["t"]) | np.append(False, np.diff(out["t"]) <= 0.0)
+    if bad.any():
+        i = int(np.argmax(bad))
+        after = f" after {float(out['t'][i - 1])!r}" if i else ""
+        raise ModelError("t", f"times must be finite and increase (row {i + 1}: "
+                              f"{float(out['t'][i])!r}{after})", source)
     out["dof_names"] = names
     known = {f.name for f in fields(Trajectory)}
     for k in keys - set(out):
@@ -195,14 +233,20 @@ def _read(data, source: str) -> Trajectory:
                 want = {None: (n,), 4: (4,)}.get(cols) or (K, n if cols == "n" else cols)
                 if v.shape != want:
                     raise ModelError(k, f"expected shape {want}, got {v.shape}", source)
-                v = v.astype(str) if cols is None else np.asarray(v, float)
-            elif k in ("name",):
-                v = str(v)
-            elif k in ("m_sc", "mu", "wall_time"):
-                v = float(v)
-            elif k in ("steps", "rejected"):
-                v = int(v)
+                if cols is None:
+                    if v.dtype.kind != "U":
+                        raise ModelError(k, f"expected strings, got an array of {v.dtype}", source)
+                    v = v.astype(str)
+                else:
+                    v = _numbers(data, k, source)
+                if k == "drift_tol" and not np.all((v > 0.0) & np.isfinite(v)):
+                    raise ModelError(k, f"expected 4 tolerances > 0, got {v.tolist()}", source)
+            elif k in _SCALARS:
+                v = _scalar(data, k, source)
             elif k == "nonconservative":
+                if v.ndim != 1 or (v.size and v.dtype.kind != "U"):
+                    raise ModelError(k, f"expected a 1-D array of strings, got {v.dtype} of shape "
+                                        f"{v.shape}", source)
                 v = tuple(str(s) for s in v)
             out[k] = v
         else:
