@@ -50,8 +50,8 @@ def refused(argv, folder: Path, message: str) -> None:
 
 # -- mc run: its files ------------------------------------------------------
 
-def _mc_run(tmp_path, scenario=MC_SCENARIO, disp=MC_DISPERSIONS, out="out", *extra):
-    return ["mc", "run", scenario, "--dispersions", disp, "-n", "2", "--seed", "1",
+def _mc_run(tmp_path, scenario=MC_SCENARIO, disp=MC_DISPERSIONS, out="out", *extra, runs=2):
+    return ["mc", "run", scenario, "--dispersions", disp, "-n", runs, "--seed", "1",
             "-o", tmp_path / out, "-q", "--workers", "1", *extra]
 
 
@@ -255,3 +255,25 @@ def test_a_damaged_trajectory_names_its_key(trajectory, key, value, message, com
     np.savez(tmp_path / "t.npz", **{**trajectory, key: value(trajectory[key])})
     argv = [command, tmp_path / "t.npz", *(["-q"] if command == "verify" else ["-o", tmp_path / "figs"])]
     refused(argv, tmp_path, f"t.npz: {message}")
+
+
+# -- mc: draws that reach past double precision ---------------------------------
+
+def test_a_uniform_range_that_overflows_is_refused(tmp_path):
+    # numpy's OverflowError in the worker was the driver's traceback, the campaign half made
+    (tmp_path / "d.toml").write_text('[[dispersion]]\nkey = "hub.mass"\ndist = "uniform"\n'
+                                     'low = -1e308\nhigh = 1e308\n')
+    refused(_mc_run(tmp_path, disp=tmp_path / "d.toml"), tmp_path,
+            "d.toml: dispersion[1] (hub.mass): high: high - low must be finite")
+
+
+def test_a_run_the_kernel_cannot_start_is_recorded_as_failed(tmp_path):
+    # a hub of 1e308 kg: the kernel's hub solve failed inside the failure report of the run
+    # (KernelError: hub system of Eq. 13 is singular), a traceback that ended the campaign
+    (tmp_path / "d.toml").write_text('[[dispersion]]\nkey = "hub.mass"\ndist = "normal"\n'
+                                     'mean = 1e308\nstd = 0.0\n')
+    rc, out, err = call(_mc_run(tmp_path, disp=tmp_path / "d.toml", runs=1))
+    assert rc == 0 and "Traceback" not in err, err
+    assert err.startswith("kanechain mc: run 0: integration failed: RK4 stopped at t = 0 s"), err
+    summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
+    assert summary[1].startswith("0,integration failed: RK4 stopped at t = 0 s"), summary

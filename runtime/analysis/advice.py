@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..derivation.model import ModelError
+from ..generated._kernels import KernelError
 from ..scenario import CenterOfMass, PointB, Scenario
 from ..scenario.orbit import Orbit
 from .second_order import structural_system
@@ -30,8 +31,11 @@ def system_matrices(scenario: Scenario):
     at the initial angles (``second_order.structural_system``, hub free).
     Finite inputs whose products overflow (a 1e300 m offset) are a
     ModelError naming the hub or the first body whose mass properties do."""
-    s = structural_system(scenario.model, "free")
-    if not np.all(np.isfinite(s.M)):
+    try:
+        s = structural_system(scenario.model, "free")
+    except KernelError:   # the kernel's own hub solve, of numbers that overflowed
+        s = None
+    if s is None or not np.all(np.isfinite(s.M)):
         raise ModelError(_overflowing(scenario.model), "its mass, inertia and distance from B "
                                                        "overflow double precision (beyond 1e308)")
     return s.M, s.K, s.C

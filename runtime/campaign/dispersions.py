@@ -209,6 +209,10 @@ def _check(dist: str, leaf: str, x0: np.ndarray, p: dict, e: _Entry) -> None:
         raise e.error(f"max_angle: must be in (0, pi] rad, got {float(p['max_angle'])}")
     if "low" in p and not np.all(np.broadcast_to(p["low"], x0.shape) < np.broadcast_to(p["high"], x0.shape)):
         raise e.error(f"low: must be below high, got low = {p['low'].tolist()}, high = {p['high'].tolist()}")
+    if "low" in p and not np.all(np.isfinite(p["high"] - p["low"])):
+        # NumPy's uniform draws low + (high - low) u, and refuses a range that overflows
+        raise e.error(f"high: high - low must be finite, got low = {p['low'].tolist()}, "
+                      f"high = {p['high'].tolist()}")
     if dist == "lognormal" and not np.all(p.get("median", x0) > 0.0):
         raise e.error("median: lognormal needs a strictly positive median (the nominal unless given)")
 
