@@ -10,8 +10,6 @@ over a campaign's own files.
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import io
 import socket
 import threading
 from pathlib import Path
@@ -19,29 +17,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kanechain.cli import main
+from .support.cli import call, snapshot
 
 DATA = Path(__file__).resolve().parent / "data"
 MC_SCENARIO = DATA / "mc_tiny.toml"
 MC_DISPERSIONS = DATA / "mc_tiny_disp.toml"
 
-def call(argv) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main([str(a) for a in argv])
-    return rc, out.getvalue(), err.getvalue()
-
-
-def snapshot(folder: Path) -> dict:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file()
-            else "dir" for p in sorted(folder.rglob("*"))}
+def cli(argv) -> tuple[int, str, str]:
+    """``call`` of arguments that may be paths and numbers."""
+    return call([str(a) for a in argv])
 
 
 def refused(argv, folder: Path, message: str) -> None:
     """``argv`` exits 2 with the one line ``kanechain: <message>...``, and
     ``folder`` is as it was, byte for byte."""
     before = snapshot(folder)
-    rc, out, err = call(argv)
+    rc, out, err = cli(argv)
     assert rc == 2, (rc, out, err)
     assert "Traceback" not in err and err.count("\n") == 1, err
     assert err.startswith(f"kanechain: {message}"), err
@@ -138,7 +129,7 @@ def test_a_scheduler_file_without_an_address_is_one_line(text, tmp_path):
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("mc") / "camp"
-    rc, _, err = call(["mc", "run", MC_SCENARIO, "--dispersions", MC_DISPERSIONS, "-n", "1",
+    rc, _, err = cli(["mc", "run", MC_SCENARIO, "--dispersions", MC_DISPERSIONS, "-n", "1",
                        "--seed", "3", "-o", out, "-q", "--workers", "1"])
     assert rc == 0, err
     return out
@@ -227,7 +218,7 @@ def test_a_knots_file_that_is_not_utf8_is_named_not_the_scenario(tmp_path):
 def trajectory(tmp_path_factory) -> dict:
     folder = tmp_path_factory.mktemp("traj")
     (folder / "s.toml").write_text(NOMINAL)
-    rc, _, err = call(["run", folder / "s.toml", "-o", folder / "t.npz", "-q"])
+    rc, _, err = cli(["run", folder / "s.toml", "-o", folder / "t.npz", "-q"])
     assert rc == 0, err
     with np.load(folder / "t.npz") as data:
         return dict(data)
@@ -272,7 +263,7 @@ def test_a_run_the_kernel_cannot_start_is_recorded_as_failed(tmp_path):
     # (KernelError: hub system of Eq. 13 is singular), a traceback that ended the campaign
     (tmp_path / "d.toml").write_text('[[dispersion]]\nkey = "hub.mass"\ndist = "normal"\n'
                                      'mean = 1e308\nstd = 0.0\n')
-    rc, out, err = call(_mc_run(tmp_path, disp=tmp_path / "d.toml", runs=1))
+    rc, out, err = cli(_mc_run(tmp_path, disp=tmp_path / "d.toml", runs=1))
     assert rc == 0 and "Traceback" not in err, err
     assert err.startswith("kanechain mc: run 0: integration failed: RK4 stopped at t = 0 s"), err
     summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
