@@ -17,17 +17,11 @@
 //   generalized force, LOCAL frame: linear, angular), calling the aba without
 //   external forces.  ddq is the same in all four.
 #include <cstdio>
-#include <fstream>
-#include <iostream>
-#include <sstream>
 #include <stdexcept>
 #include <string>
-#include <vector>
 
 #include "pinocchio_problem.h"
 #include <pinocchio/algorithm/aba.hpp>
-
-#include "timing.h"
 
 struct Context
 {
@@ -91,14 +85,7 @@ int main(int argc, char ** argv)
     Context ctx{&p, &data,
                 convention == "world" ? pin::Convention::WORLD : pin::Convention::LOCAL,
                 forces == "fext"};
-    const kc_timing t = kc_time(eval, &ctx, std::atoi(argv[2]), std::atof(argv[3]));
-    eval(&ctx);
-    std::printf("median_ns %.6g\nmin_ns %.6g\nq1_ns %.6g\nq3_ns %.6g\ninner %ld\nsamples %d\n",
-                t.median_ns, t.min_ns, t.q1_ns, t.q3_ns, t.inner, t.samples);
-    std::printf("ddq");
-    for (Eigen::Index i = 0; i < data.ddq.size(); ++i)
-      std::printf(" %.17g", data.ddq[i]);
-    std::printf("\n");
+    time_and_print_ddq(eval, &ctx, argv[2], argv[3], data);
   }
   catch (const std::exception & e)
   {

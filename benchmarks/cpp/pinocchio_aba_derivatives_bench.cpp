@@ -8,12 +8,10 @@
 //
 // usage: pinocchio_aba_derivatives_bench MODEL.txt SAMPLES MIN_SAMPLE_NS
 #include <cstdio>
-#include <cstdlib>
+#include <stdexcept>
 
 #include "pinocchio_problem.h"
 #include <pinocchio/algorithm/aba-derivatives.hpp>
-
-#include "timing.h"
 
 struct Context
 {
@@ -40,16 +38,10 @@ int main(int argc, char ** argv)
     const Problem p = read_problem(argv[1]);
     pin::Data data(p.model);
     Context ctx{&p, &data};
-    const kc_timing t = kc_time(eval, &ctx, std::atoi(argv[2]), std::atof(argv[3]));
-    eval(&ctx);
+    time_and_print_ddq(eval, &ctx, argv[2], argv[3], data);
     // computeABADerivatives fills Minv's upper triangle
     data.Minv.triangularView<Eigen::StrictlyLower>() = data.Minv.transpose().triangularView<Eigen::StrictlyLower>();
-    std::printf("median_ns %.6g\nmin_ns %.6g\nq1_ns %.6g\nq3_ns %.6g\ninner %ld\nsamples %d\n",
-                t.median_ns, t.min_ns, t.q1_ns, t.q3_ns, t.inner, t.samples);
-    std::printf("ddq");
-    for (Eigen::Index i = 0; i < data.ddq.size(); ++i)
-      std::printf(" %.17g", data.ddq[i]);
-    std::printf("\nMinv");
+    std::printf("Minv");
     for (Eigen::Index i = 0; i < data.Minv.rows(); ++i)
       for (Eigen::Index j = 0; j < data.Minv.cols(); ++j)
         std::printf(" %.17g", data.Minv(i, j));

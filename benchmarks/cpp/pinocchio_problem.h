@@ -1,10 +1,13 @@
 // The benchmark's Pinocchio problem: the tree written by
 // tests/support/pinocchio_model.py:dump_text (joints, bodies, q, v, tau and the
-// external force on the root), read into a pinocchio::Model and its state.
-// Shared by the aba and the aba-derivatives timing programs.
+// external force on the root), read into a pinocchio::Model and its state; and
+// the timing and ddq printed as the Python drivers read them.  Shared by the aba
+// and the aba-derivatives timing programs.
 #ifndef KC_PINOCCHIO_PROBLEM_H
 #define KC_PINOCCHIO_PROBLEM_H
 
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -12,6 +15,8 @@
 #include <vector>
 
 #include <pinocchio/multibody.hpp> // Pinocchio 4: model, data and joints
+
+#include "timing.h"
 
 namespace pin = pinocchio;
 
@@ -101,6 +106,23 @@ static Problem read_problem(const char * path)
       || (int)p.fext.size() != p.model.njoints)
     throw std::runtime_error(std::string(path) + ": state sizes do not match the model");
   return p;
+}
+
+// Times eval(ctx) with SAMPLES and MIN_SAMPLE_NS as given on the command line,
+// evaluates it once more so that data holds its results, and prints the timing
+// and data.ddq (every digit), a line each: what benchmarks/bench_kernels.py's
+// run_timer reads.  A program prints what else it checks after these lines.
+static void time_and_print_ddq(kc_eval_fn eval, void * ctx, const char * samples,
+                               const char * min_sample_ns, const pin::Data & data)
+{
+  const kc_timing t = kc_time(eval, ctx, std::atoi(samples), std::atof(min_sample_ns));
+  eval(ctx);
+  std::printf("median_ns %.6g\nmin_ns %.6g\nq1_ns %.6g\nq3_ns %.6g\ninner %ld\nsamples %d\n",
+              t.median_ns, t.min_ns, t.q1_ns, t.q3_ns, t.inner, t.samples);
+  std::printf("ddq");
+  for (Eigen::Index i = 0; i < data.ddq.size(); ++i)
+    std::printf(" %.17g", data.ddq[i]);
+  std::printf("\n");
 }
 
 #endif // KC_PINOCCHIO_PROBLEM_H
