@@ -237,15 +237,19 @@ v_CN_N = [0.0, 0.0, 0.0]
 """
 
 
-def test_a_failing_run_exits_3_with_one_line(tmp_path):
+@pytest.mark.parametrize("integrator, name", [("implicit", "RADAU5"), ("dopri5", "DOPRI5")])
+def test_a_failing_run_exits_3_with_one_line(tmp_path, integrator, name):
     """Dropped straight at the Earth's center, the orbit ends in a collision at
-    t = pi/2 sqrt(r^3 / (2 mu)) = 1030 s: the step size collapses there."""
+    t = pi/2 sqrt(r^3 / (2 mu)) = 1030 s: the step size collapses there, and
+    both adaptive loops stop on it (their one shared step_vanished)."""
+    text = FALLING.replace('integrator = "implicit"', f'integrator = "{integrator}"')
     p = tmp_path / "falling.toml"
-    p.write_text(FALLING)
+    p.write_text(text)
     err = run_refused(p, "-q", status=3)
-    assert len(err) == 1 and err[0].startswith("kanechain: ") and "RADAU5" in err[0], err
+    assert len(err) == 1 and err[0].startswith(f"kanechain: {name} stopped at t = "), err
+    assert err[0].endswith(": the adaptive step size fell below round-off; nothing written"), err
     t_hit = np.pi / 2 * np.sqrt(7000e3 ** 3 / (2 * 3.986004415e14))
     t_fail = float(err[0].split("at t = ")[1].split(" s")[0])
     assert abs(t_fail - t_hit) < 1.0
     with pytest.raises(IntegrationError):
-        run(from_dict(tomllib.loads(FALLING)))
+        run(from_dict(tomllib.loads(text)))
