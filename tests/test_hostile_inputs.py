@@ -268,3 +268,37 @@ def test_a_run_the_kernel_cannot_start_is_recorded_as_failed(tmp_path):
     assert err.startswith("kanechain mc: run 0: integration failed: RK4 stopped at t = 0 s"), err
     summary = (tmp_path / "out" / "summary.csv").read_text().splitlines()
     assert summary[1].startswith("0,integration failed: RK4 stopped at t = 0 s"), summary
+
+
+# -- modes and linearize of chains that have no free hinge ---------------------
+
+CONTROLLER = '[hub.controller]\ntype = "mrp_pd"\nsigma_RN = [0.0, 0.0, 0.0]\nK = 5.0\nP = 30.0\n'
+HUB_ONLY = NOMINAL.split("[[effector]]")[0].replace(CONTROLLER, "")
+ARM_BODY_1 = "[[effector]]" + NOMINAL.split("[[effector]]")[1].split("[[effector.body]]\nmass = 3.0")[0]
+
+
+@pytest.mark.parametrize("scenario", [HUB_ONLY, HUB_ONLY + ARM_BODY_1 + "locked = true\n"])
+@pytest.mark.parametrize("hub", ["free", "fixed"])
+def test_modes_of_a_spacecraft_without_free_hinges(scenario, hub, tmp_path):
+    # was "ValueError: attempt to get argmax of an empty sequence" (a traceback)
+    (tmp_path / "s.toml").write_text(scenario)
+    rc, out, err = cli(["modes", tmp_path / "s.toml", "--hub", hub, "-o", tmp_path / "m.npz"])
+    assert rc == 0 and "Traceback" not in err, err
+    rigid = 6 if hub == "free" else 0
+    assert out.startswith(f"0 structural modes, {rigid} rigid (zero-frequency) left out, hub {hub}\n"), out
+    with np.load(tmp_path / "m.npz") as m:
+        assert m["omega_n"].shape == (0,)
+
+
+@pytest.mark.parametrize("body", ["locked = true\n", "k = 0.0\n"])
+def test_linearize_at_equilibrium_with_a_hinge_without_stiffness(body, tmp_path):
+    # a locked hinge, or a free one without a spring, made d theta_ddot / d theta singular:
+    # numpy's LinAlgError traceback; any angle of them balances, so they keep theirs
+    text = (HUB_ONLY + ARM_BODY_1).replace("k = 10.0\n", body)
+    (tmp_path / "s.toml").write_text(text)
+    rc, out, err = cli(["linearize", tmp_path / "s.toml", "--at", "equilibrium", "-o", tmp_path / "l.npz"])
+    assert rc == 0 and err == "", err
+    with np.load(tmp_path / "l.npz") as lin:
+        names = list(lin["state_names"])
+        x0 = lin["x"]
+    assert x0[names.index("theta(arm.body[1])")] == 0.0

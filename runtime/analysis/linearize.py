@@ -139,9 +139,12 @@ def equilibrium(scenario: Scenario, iterations: int = 50) -> tuple:
     x[rates] = 0.0
     sm.start(x)
     acc = lambda: sm.derivative(0.0, x)[rates]  # noqa: E731   omega_dot, theta_ddot
-    # Newton to round-off: until a step no longer moves the angles
+    # Newton to round-off: until a step no longer moves the angles.  The
+    # least-squares step is Newton's where d theta_ddot / d theta is regular;
+    # a locked hinge (a zero row and column) or a free one without a spring
+    # (any angle balances) leaves it singular, and takes no step.
     for _ in range(iterations if n else 0):
-        step = np.linalg.solve(sm.jacobian(0.0, x)[0][12 + n:, theta], acc()[3:])
+        step = np.linalg.lstsq(sm.jacobian(0.0, x)[0][12 + n:, theta], acc()[3:], rcond=None)[0]
         x[theta] -= step
         sm.start(x)
         if np.abs(step).max() <= 1e-15 * max(1.0, np.abs(x[theta]).max()):

@@ -111,6 +111,8 @@ def eigenpairs(system: SecondOrderSystem):
 def _normalized(x: np.ndarray, hinges: slice) -> np.ndarray:
     """Each row scaled so its largest-magnitude hinge entry is 1."""
     h = x[:, hinges]
+    if h.size == 0:   # no modes (a hub without free hinges has none): nothing to scale
+        return x
     pivot = h[np.arange(len(h)), np.argmax(np.abs(h), axis=1)]
     return x / pivot[:, None]
 
