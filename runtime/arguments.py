@@ -28,9 +28,16 @@ def sniff(path: Path) -> str:
     return next((kind for magic, kind in _MAGIC if head.startswith(magic)), "text")
 
 
+def _named(path: str, arg: str) -> Path:
+    """The path of a file argument; an empty one (Path("") is the current folder) is refused."""
+    if not str(path):
+        raise Misuse(f"{arg}: an empty name, not a file")
+    return Path(path)
+
+
 def input_file(path: str, arg: str) -> tuple[Path, str]:
     """An existing, readable regular file and its kind."""
-    p = Path(path)
+    p = _named(path, arg)
     if not p.exists():
         raise Misuse(f"{arg} {path}: no such file")
     if p.is_dir():
@@ -80,7 +87,7 @@ def _not_an_input(p: Path, arg: str, path: str, inputs) -> None:
 def output_file(path: str, arg: str, suffixes, inputs=()) -> Path:
     """A file the command may (over)write: a suffix it writes, not a folder,
     in an existing folder it can write in, not one of its inputs."""
-    p = Path(path)
+    p = _named(path, arg)
     if p.is_dir():
         raise Misuse(f"{arg} {path}: is an existing folder; give a file name, e.g. "
                      f"{p / ('out' + next(iter(suffixes)))}")
@@ -108,7 +115,7 @@ def new_folder(path: str, arg: str, hint: str = "") -> Path:
     """A folder the command creates whole (a campaign): absent or empty, in an
     existing folder it can write in.  ``hint`` follows the refusal of one
     that exists."""
-    p = Path(path)
+    p = _named(path, arg)
     if p.exists() and not (p.is_dir() and not any(p.iterdir())):
         raise Misuse(f"{arg} {path}: exists{hint}")
     _in_writable_folder(p, arg, path)
@@ -117,7 +124,7 @@ def new_folder(path: str, arg: str, hint: str = "") -> Path:
 
 def output_folder(path: str, arg: str, names, inputs=()) -> Path:
     """A folder that exists or can be made, and takes the files ``names``."""
-    p = Path(path)
+    p = _named(path, arg)
     if p.exists() and not p.is_dir():
         raise Misuse(f"{arg} {path}: is an existing file, not a folder (this command writes "
                      f"{', '.join(names) or 'its files'} into a folder)")

@@ -4,7 +4,7 @@ Exit status: 0 success; 1 ``verify`` found a conserved quantity drifting
 past its tolerance; 2 misuse or bad input (one line naming the argument, or
 the file, table and key; nothing written); 3 the integration diverged or
 could not go on (one line saying when and what; nothing written unless
-``--keep-partial``).  ``run`` loads no plotting or symbolic library
+``--keep-partial``); 141 standard output's reader left (``| head``).  ``run`` loads no plotting or symbolic library
 (matplotlib is imported by the figure functions when they draw, tqdm when a
 bar shows).
 
@@ -42,6 +42,7 @@ from .simulation.trajectory import load as load_trajectory
 _IMPORTED = time.perf_counter()
 
 OK, DRIFTED, BAD_INPUT, DIVERGED = 0, 1, 2, 3
+BROKEN_PIPE = 141   # 128 + SIGPIPE: what the shell reports for a tool its reader left
 
 # what run -o can write, by suffix: the Trajectory method that writes it
 TRAJECTORY_WRITERS = {s: m for s, m in ((".npz", "save"), (".csv", "to_csv"))
@@ -336,6 +337,10 @@ def cmd_modes(args) -> int:
     scenario = load(src)
     system = structural_system(scenario.model, args.hub)
     result = modal.solve(system)
+    if args.plot:   # the figures' names follow the modes: checked again with them
+        from .analysis.mode_figures import figure_names
+
+        arguments.output_folder(args.plot, "--plot", figure_names(result), inputs=[src])
     for line in notes(scenario):
         print(f"kanechain modes: note: {line}", file=sys.stderr)
     print(modal.table(result, dict(zip(scenario.model.dof_names, scenario.model.dof_labels))))
@@ -368,7 +373,14 @@ def main(argv=None) -> int:
         # a number out of range shows as inf or NaN and is caught as such, not as
         # numpy's warning text in front of the user
         with np.errstate(all="ignore"):
-            return args.handler(args)
+            status = args.handler(args)
+        sys.stdout.flush()   # here, so that a reader gone before the end is seen below
+        return status
+    except BrokenPipeError:
+        # standard output's reader left (kanechain ... | head): stop there, quietly; the
+        # interpreter's last flush at exit goes to /dev/null instead
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return BROKEN_PIPE
     except (Misuse, ModelError) as err:
         print(f"kanechain: {err}", file=sys.stderr)
         return BAD_INPUT

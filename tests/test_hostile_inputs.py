@@ -10,7 +10,10 @@ over a campaign's own files.
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -302,3 +305,35 @@ def test_linearize_at_equilibrium_with_a_hinge_without_stiffness(body, tmp_path)
         names = list(lin["state_names"])
         x0 = lin["x"]
     assert x0[names.index("theta(arm.body[1])")] == 0.0
+
+
+# -- argument misuse: empty names, a folder in a figure's place, a reader that left ------
+
+@pytest.mark.parametrize("argv, message", [
+    # an empty name was the current folder: "scenario : is a folder, not a file"
+    (["run", "", "-o", "{d}/x.npz"], "scenario: an empty name, not a file"),
+    (["run", "{d}/s.toml", "-o", ""], "-o: an empty name, not a file"),
+    (["verify", ""], "input: an empty name, not a file"),
+    (["mc", "run", "{d}/s.toml", "--dispersions", MC_DISPERSIONS, "-n", "1", "--seed", "1", "-o", ""],
+     "-o: an empty name, not a file"),
+    # a folder where a mode's figure goes was found when drawing it, after the table was printed:
+    # "cannot write .../.mode_01.png.4wtyh7br.png: Is a directory"
+    (["modes", "{d}/s.toml", "--plot", "{d}/figs"], "--plot {d}/figs: {d}/figs/mode_01.png exists and is not a regular file"),
+])
+def test_argument_misuse_is_one_line(argv, message, tmp_path):
+    (tmp_path / "s.toml").write_text(HUB_ONLY + ARM_BODY_1)
+    (tmp_path / "figs" / "mode_01.png").mkdir(parents=True)
+    refused([str(a).format(d=tmp_path) for a in argv], tmp_path, message.format(d=tmp_path))
+
+
+def test_a_reader_that_leaves_stops_the_command_quietly(trajectory, tmp_path):
+    # kanechain verify t.npz | head -1 was "kanechain: cannot write : Broken pipe", exit 2
+    np.savez(tmp_path / "t.npz", **trajectory)
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        done = subprocess.run([sys.executable, "-m", "kanechain.cli", "verify", str(tmp_path / "t.npz")],
+                              stdout=write, stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write)
+    assert done.returncode == 141 and done.stderr == "", done.stderr

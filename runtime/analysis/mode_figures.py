@@ -155,9 +155,14 @@ def mode_figure(scenario: Scenario, modes: Modes, r: int, dofs, path) -> Path:
     return finish(fig, title, path)
 
 
+def figure_names(modes: Modes) -> list[str]:
+    """The files ``mode_figures`` writes: mode_01.png, ... for the first MAX_DRAWN modes."""
+    return [f"mode_{r + 1:02d}.png" for r in range(min(MAX_DRAWN, len(modes.omega_n)))]
+
+
 def mode_figures(scenario: Scenario, modes: Modes, dofs, folder) -> list[Path]:
-    """mode_01.png, ... for the first MAX_DRAWN modes, in ``folder`` (created)."""
+    """The drawings of ``figure_names`` in ``folder`` (created)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    return [mode_figure(scenario, modes, r, dofs, folder / f"mode_{r + 1:02d}.png")
-            for r in range(min(MAX_DRAWN, len(modes.omega_n)))]
+    return [mode_figure(scenario, modes, r, dofs, folder / name)
+            for r, name in enumerate(figure_names(modes))]
