@@ -337,3 +337,55 @@ def test_a_reader_that_leaves_stops_the_command_quietly(trajectory, tmp_path):
     finally:
         os.close(write)
     assert done.returncode == 141 and done.stderr == "", done.stderr
+
+
+# -- mc of a scenario that reads CSV files of knots ---------------------------------
+
+CSV_TABLES = ('[[input.motor]]\ndof = "arm.body[1]"\ncsv = "u.csv"\n[input.hub]\ncsv = "hub.csv"\n'
+              '[[load]]\nbody = "arm.body[2]"\nF_N = [0.0, 0.0, 0.1]\n[load.profile]\ncsv = "load.csv"\n')
+
+
+def _csv_files(folder: Path) -> None:
+    (folder / "u.csv").write_text("t,u\n0,0\n0.02,0.5\n0.04,-0.25\n")
+    (folder / "hub.csv").write_text("t,Lx,Ly,Lz,Fx,Fy,Fz\n0,1,2,3,4,5,6\n0.03,0,0,0.5,0,0,0\n")
+    (folder / "load.csv").write_text("t,Fx,Fy,Fz,Lx,Ly,Lz\n0,0.1,0,0,0,0,0.2\n0.05,0,0.3,0,0,0,0\n")
+
+
+def test_inline_csv_writes_in_the_knots_the_loader_reads(tmp_path):
+    import tomllib
+
+    from kanechain.scenario.loader import from_dict, inline_csv
+
+    _csv_files(tmp_path)
+    doc = tomllib.loads(NOMINAL.replace(HUB, CSV_TABLES + HUB, 1))
+    inline = inline_csv(doc, tmp_path)
+    assert "csv" not in str(inline) and "csv" in str(doc)    # a copy: the document is as it was
+    a, b = from_dict(doc, tmp_path), from_dict(inline)
+    np.testing.assert_array_equal(a.inputs.motor["arm.body[1]"].values, b.inputs.motor["arm.body[1]"].values)
+    for key in ("hub_torque", "hub_force"):
+        np.testing.assert_array_equal(getattr(a.inputs, key).values, getattr(b.inputs, key).values)
+    (x,), (y,) = a.body_loads, b.body_loads
+    np.testing.assert_array_equal(x.profile.values, y.profile.values)
+    assert x.F_frame == y.F_frame == "N"
+
+
+def test_mc_records_the_knots_of_its_csv_files(tmp_path):
+    # mc run read a scenario's CSV files relative to the current folder (kanechain run: to the
+    # scenario's): "s.toml: input.motor[1].csv: cannot read u.csv", and a campaign that did
+    # start recorded only the file's name, so a resume or mc scenario read whatever it held then
+    _csv_files(tmp_path)
+    (tmp_path / "s.toml").write_text(NOMINAL.replace(HUB, CSV_TABLES + HUB, 1))
+    rc, _, err = cli(_mc_run(tmp_path, scenario=tmp_path / "s.toml", runs=1))
+    assert rc == 0, err
+    for name in ("u.csv", "hub.csv", "load.csv"):
+        (tmp_path / name).unlink()
+    assert "csv" not in (tmp_path / "out" / "scenario.toml").read_text()
+    rc, _, err = cli(["mc", "scenario", tmp_path / "out", "0", "-o", tmp_path / "r0.toml"])
+    assert rc == 0, err
+    rc, _, err = cli(["mc", "trajectory", tmp_path / "out", "0", "-o", tmp_path / "t0.npz"])
+    assert rc == 0, err
+    rc, _, err = cli(["run", tmp_path / "r0.toml", "-o", tmp_path / "r0.npz", "-q"])
+    assert rc == 0, err
+    with np.load(tmp_path / "r0.npz") as again, np.load(tmp_path / "t0.npz") as stored:
+        for key in ("theta", "sigma_BN", "omega_BN_B", "u_command"):
+            np.testing.assert_array_equal(again[key], stored[key])

@@ -20,7 +20,7 @@ from .. import arguments
 from ..atomic import atomic_path
 from ..analysis.advice import drift_tolerance
 from ..derivation.model import ModelError
-from ..scenario.loader import from_dict, read_document
+from ..scenario.loader import from_dict, inline_csv, read_document
 from ..simulation.integrate import run as integrate
 from ..simulation.trajectory import Trajectory
 
@@ -104,7 +104,10 @@ def cmd_run(args) -> int:
     out = arguments.new_folder(args.output, "-o", _resume_hint(args.output))
     doc = read_document(src)
     try:
-        from_dict(doc)
+        from_dict(doc, src.parent)
+        # the campaign's record holds the knots of its CSV files, not their names: every
+        # run, a resume and mc scenario read them from it, wherever they are started
+        doc = inline_csv(doc, src.parent)
     except ModelError as err:
         raise err.with_source(src.name) from None
     if args.output_dt is not None:

@@ -17,6 +17,7 @@ docs/scenario-format.md documents.
 
 from __future__ import annotations
 
+import copy
 import tomllib
 from pathlib import Path
 
@@ -153,13 +154,18 @@ def _frame(t: Table, profile: Table | None, quantity: str) -> str:
     return frames.pop() if frames else "S"
 
 
+def _load_knot_keys(t: Table, profile: Table | None) -> tuple[str, str]:
+    """The keys of a load's force and torque, F_S or F_N and L_S or L_N (its frames)."""
+    return f"F_{_frame(t, profile, 'F')}", f"L_{_frame(t, profile, 'L')}"
+
+
 def _body_load(data, k: int, folder: Path) -> BodyLoad:
     t = Table(data, f"load[{k}]", LOAD)
     name = t.string("name", f"load[{k}]")
     body = t.string("body")
     prof = t.table("profile")
-    F_frame, L_frame = _frame(t, prof, "F"), _frame(t, prof, "L")
-    F_key, L_key = f"F_{F_frame}", f"L_{L_frame}"
+    F_key, L_key = _load_knot_keys(t, prof)
+    F_frame, L_frame = F_key[-1], L_key[-1]
     profile = None
     if prof is not None:
         knots = _knots(prof, (F_key, L_key), folder)
@@ -184,7 +190,7 @@ def _knots(t: Table, keys: tuple, folder: Path) -> dict:
     (a number per knot for "u", 3 numbers per knot otherwise), or ``csv``, a
     file with the columns t, then every key's in order.  Returns {key: Linear}
     for the keys given (a CSV gives them all)."""
-    width = {key: 1 if key == "u" else 3 for key in keys}
+    width = _widths(keys)
     if t.has("csv"):
         for other in ("t", *keys):
             if t.has(other):
@@ -209,6 +215,39 @@ def _knots(t: Table, keys: tuple, folder: Path) -> dict:
     return out
 
 
+def _widths(keys: tuple) -> dict:
+    """Numbers per knot of each key of a profile table: one for a motor's "u", else 3."""
+    return {key: 1 if key == "u" else 3 for key in keys}
+
+
+# the value keys of the profile tables of [input] (a [load.profile]'s follow its load's frames)
+MOTOR_KNOTS, HUB_KNOTS = ("u",), ("L_B", "F_N")
+
+
+def inline_csv(doc: dict, folder: Path) -> dict:
+    """A copy of a scenario document (one that loads) with each ``csv`` file of
+    knots ([[input.motor]], [input.hub], [load.profile]) read, relative to
+    ``folder`` as ``load`` reads it, and written in as the table's ``t`` and
+    value keys: a document that needs no other file (a campaign's record)."""
+    out = copy.deepcopy(doc)
+    inp = out.get("input", {})
+    given = [(row, MOTOR_KNOTS) for row in inp.get("motor", [])]
+    if "hub" in inp:
+        given.append((inp["hub"], HUB_KNOTS))
+    given += [(row["profile"], _load_knot_keys(Table(row, ""), Table(row["profile"], "")))
+              for row in out.get("load", []) if "profile" in row]
+    for table, keys in given:
+        if "csv" in table:
+            width = _widths(keys)
+            times, values = read_csv_columns(folder / table.pop("csv"), sum(width.values()))
+            table["t"], col = times.tolist(), 0
+            for key in keys:
+                block = values[:, col:col + width[key]]
+                table[key] = (block[:, 0] if width[key] == 1 else block).tolist()
+                col += width[key]
+    return out
+
+
 def _linear(t: Table, times, values, key: str, times_key: str = "t") -> Linear:
     """The Linear of knots read from table t; an error names the key it came
     from: ``times_key`` for the times, ``key`` for the values."""
@@ -225,12 +264,12 @@ def _inputs(t: Table, folder: Path) -> Inputs:
         dof = mt.string("dof")
         if dof in motor:
             raise ModelError(mt.key("dof"), f"a second motor profile for {dof!r}")
-        motor[dof] = _knots(mt, ("u",), folder)["u"]
+        motor[dof] = _knots(mt, MOTOR_KNOTS, folder)["u"]
         mt.finish()
     hub_profiles = {}
     hub = t.table("hub")
     if hub is not None:
-        hub_profiles = _knots(hub, ("L_B", "F_N"), folder)
+        hub_profiles = _knots(hub, HUB_KNOTS, folder)
         hub.finish()
     events = []
     for i, row in enumerate(t.tables("lock"), start=1):
