@@ -79,6 +79,12 @@ def test_mc_run_names_the_output_it_cannot_write(tmp_path):
             f"-o {tmp_path}/notes.txt: exists and is not an empty folder")
 
 
+def test_mc_run_refuses_a_campaign_too_large_to_hold(tmp_path):
+    # -n 1000000000000 made OUT, then failed allocating 931 GiB (a numpy MemoryError traceback)
+    argv = _mc_run(tmp_path, runs=10**12)
+    refused(argv, tmp_path, "-n: a campaign has at most 1e+08 runs, got 1000000000000")
+
+
 def test_mc_run_refuses_an_empty_keep(tmp_path):
     # --keep , stored a campaign of times only, exit 0
     refused(_mc_run(tmp_path, MC_SCENARIO, MC_DISPERSIONS, "out", "--keep", ","), tmp_path,

@@ -29,6 +29,12 @@ from ..simulation.trajectory import Trajectory
 # ``kanechain run`` must not load SciPy, Zarr, tqdm or Dask.
 
 
+# The driver holds a few numbers per run (which are done, the summary's columns): beyond
+# this many runs its arrays alone reach gigabytes, and a campaign of 1e12 runs failed on
+# its first allocation after OUT was made.
+MAX_RUNS = 10**8
+
+
 def add_parser(sub) -> None:
     mc = sub.add_parser("mc", help="Monte Carlo campaigns (docs/monte-carlo.md)")
     s = mc.add_subparsers(dest="mc_command", required=True)
@@ -98,6 +104,8 @@ def cmd_run(args) -> int:
                              ("--runs-per-chunk", 1 if args.runs_per_chunk is None else args.runs_per_chunk, 1)):
         if value < low:
             raise ModelError(flag, f"must be >= {low}, got {value}")
+    if args.runs > MAX_RUNS:
+        raise ModelError("-n", f"a campaign has at most {MAX_RUNS:.0e} runs, got {args.runs}")
     workers = _workers(args)
     src = arguments.scenario_input(args.scenario)
     disp_path = arguments.scenario_input(args.dispersions, "--dispersions", "a dispersion file")
