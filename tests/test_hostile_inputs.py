@@ -395,3 +395,14 @@ def test_mc_records_the_knots_of_its_csv_files(tmp_path):
     with np.load(tmp_path / "r0.npz") as again, np.load(tmp_path / "t0.npz") as stored:
         for key in ("theta", "sigma_BN", "omega_BN_B", "u_command"):
             np.testing.assert_array_equal(again[key], stored[key])
+
+
+def test_a_draw_past_double_precision_is_on_record_not_a_warning(tmp_path, capfd):
+    # a local worker showed numpy's RuntimeWarning text (overflow in matmul) on the terminal
+    (tmp_path / "d.toml").write_text('[[dispersion]]\nkey = "hub.I_Bc_B"\ndist = "inertia"\n'
+                                     'moment_std = 1e308\nmax_angle = 0.1\n')
+    rc, _, err = cli(_mc_run(tmp_path, disp=tmp_path / "d.toml", runs=1))
+    assert rc == 0, err
+    assert err == "kanechain mc: run 0: bad draw: hub.I_Bc_B: contains a non-finite number\n", err
+    workers = capfd.readouterr().err    # the worker processes' own standard error
+    assert workers == "", workers

@@ -62,7 +62,15 @@ def run_local(prepared: Prepared, store: Store, batches: list[list[int]], worker
 def _pool(prepared: Prepared, store: Store, workers: int) -> ProcessPoolExecutor:
     # spawn: a fresh interpreter per worker, whatever threads the driver runs
     return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=worker.start_local, initargs=(prepared, str(store.folder)))
+                               initializer=_start_local, initargs=(prepared, str(store.folder)))
+
+
+def _start_local(prepared: Prepared, folder: str) -> None:
+    """A local worker, its floating-point warnings off as in the command's own process
+    (cli.main): a draw whose numbers leave double precision is a run's failure on record
+    ("bad draw: ... contains a non-finite number"), not numpy's warning text on the terminal."""
+    np.seterr(all="ignore")
+    worker.start_local(prepared, folder)
 
 
 def _pool_pass(prepared: Prepared, store: Store, pending: deque, workers: int,
