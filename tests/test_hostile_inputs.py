@@ -85,6 +85,12 @@ def test_mc_run_refuses_a_campaign_too_large_to_hold(tmp_path):
     refused(argv, tmp_path, "-n: a campaign has at most 1e+08 runs, got 1000000000000")
 
 
+def test_mc_run_refuses_a_chunk_larger_than_the_campaign(tmp_path):
+    # --runs-per-chunk 1000000000 made OUT, then a worker failed allocating the chunk (7.8 TiB)
+    argv = _mc_run(tmp_path, MC_SCENARIO, MC_DISPERSIONS, "out", "--runs-per-chunk", "1000000000")
+    refused(argv, tmp_path, "--runs-per-chunk: at most -n (2) runs a chunk, got 1000000000")
+
+
 def test_mc_run_refuses_an_empty_keep(tmp_path):
     # --keep , stored a campaign of times only, exit 0
     refused(_mc_run(tmp_path, MC_SCENARIO, MC_DISPERSIONS, "out", "--keep", ","), tmp_path,

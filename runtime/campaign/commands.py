@@ -106,6 +106,10 @@ def cmd_run(args) -> int:
             raise ModelError(flag, f"must be >= {low}, got {value}")
     if args.runs > MAX_RUNS:
         raise ModelError("-n", f"a campaign has at most {MAX_RUNS:.0e} runs, got {args.runs}")
+    if args.runs_per_chunk is not None and args.runs_per_chunk > args.runs:
+        # a chunk is allocated whole when written: 1e9 runs a chunk was a 7.8 TiB array
+        raise ModelError("--runs-per-chunk", f"at most -n ({args.runs}) runs a chunk, "
+                                             f"got {args.runs_per_chunk}")
     workers = _workers(args)
     src = arguments.scenario_input(args.scenario)
     disp_path = arguments.scenario_input(args.dispersions, "--dispersions", "a dispersion file")
