@@ -26,7 +26,7 @@ import numpy as np
 from . import arguments
 from .analysis import linearize as linear
 from .analysis import plausibility, verify
-from .analysis.advice import step_warning
+from .analysis.advice import UNFACTORABLE, step_warning
 from .analysis.plotting import FIGURES, all_figures, conservation_figure
 from .analysis.second_order import HUBS, notes, structural_system
 from .campaign import commands as campaign_commands
@@ -212,9 +212,7 @@ def _simulate(path, quiet: bool, command: str):
     except ModelError as err:   # numbers whose products leave double precision
         raise err.with_source(path.name) from None
     except (np.linalg.LinAlgError, KernelError):
-        raise ModelError("(model)", "the model's mass matrix cannot be formed or factored at its "
-                                    "initial state (a mass, length or inertia far out of range?)",
-                         path.name) from None
+        raise ModelError("(model)", UNFACTORABLE, path.name) from None
     for text in warnings:
         if text:
             _warn(text)

@@ -412,3 +412,13 @@ def test_a_draw_past_double_precision_is_on_record_not_a_warning(tmp_path, capfd
     assert err == "kanechain mc: run 0: bad draw: hub.I_Bc_B: contains a non-finite number\n", err
     workers = capfd.readouterr().err    # the worker processes' own standard error
     assert workers == "", workers
+
+
+@pytest.mark.parametrize("mass, message", [
+    ("1e308", "arm.body[1]: its mass, inertia and distance from B overflow double precision"),
+    # nothing overflows at 1e20 kg, the kernel still cannot factor it: not called an overflow
+    ("100000000000000000000", "(model): the model's mass matrix cannot be formed or factored"),
+])
+def test_a_mass_the_kernel_cannot_factor_names_why(mass, message, tmp_path):
+    (tmp_path / "s.toml").write_text((HUB_ONLY + ARM_BODY_1).replace("mass = 5.0", f"mass = {mass}"))
+    refused(["run", tmp_path / "s.toml", "-o", tmp_path / "out.npz", "-q"], tmp_path, f"s.toml: {message}")

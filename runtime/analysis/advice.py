@@ -33,12 +33,19 @@ def system_matrices(scenario: Scenario):
     ModelError naming the hub or the first body whose mass properties do."""
     try:
         s = structural_system(scenario.model, "free")
-    except KernelError:   # the kernel's own hub solve, of numbers that overflowed
+    except KernelError:   # the kernel's own solves, of numbers out of range
+        part = _overflowing(scenario.model)
+        if part == "(model)":
+            raise ModelError(part, UNFACTORABLE) from None
         s = None
     if s is None or not np.all(np.isfinite(s.M)):
         raise ModelError(_overflowing(scenario.model), "its mass, inertia and distance from B "
                                                        "overflow double precision (beyond 1e308)")
     return s.M, s.K, s.C
+
+
+UNFACTORABLE = ("the model's mass matrix cannot be formed or factored at its initial state "
+                "(a mass, length or inertia far out of range?)")
 
 
 def _overflowing(model) -> str:
