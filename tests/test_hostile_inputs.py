@@ -422,3 +422,20 @@ def test_a_draw_past_double_precision_is_on_record_not_a_warning(tmp_path, capfd
 def test_a_mass_the_kernel_cannot_factor_names_why(mass, message, tmp_path):
     (tmp_path / "s.toml").write_text((HUB_ONLY + ARM_BODY_1).replace("mass = 5.0", f"mass = {mass}"))
     refused(["run", tmp_path / "s.toml", "-o", tmp_path / "out.npz", "-q"], tmp_path, f"s.toml: {message}")
+
+
+def test_the_csv_of_a_run_holds_its_output_bodies(tmp_path):
+    # run -o x.csv left out every (K, nb, 3) array of [output] (r_SN_N ... L_hinge_S), silently
+    import csv
+
+    out = '[output]\nbodies = "all"\nhinge_loads = true\n'
+    (tmp_path / "s.toml").write_text(HUB_ONLY.replace(HUB, out + HUB, 1) + ARM_BODY_1)
+    for suffix in ("npz", "csv"):
+        rc, _, err = cli(["run", tmp_path / "s.toml", "-o", tmp_path / f"t.{suffix}", "-q"])
+        assert rc == 0, err
+    header, *rows = list(csv.reader((tmp_path / "t.csv").open()))
+    table = np.array(rows, float)
+    with np.load(tmp_path / "t.npz") as npz:
+        for key in ("r_SN_N", "r_ScN_N", "sigma_SN", "omega_SN_S", "F_hinge_S", "L_hinge_S"):
+            got = table[:, [header.index(f"{key}(arm.body[1])[{j}]") for j in (1, 2, 3)]]
+            np.testing.assert_array_equal(got, npz[key][:, 0, :])

@@ -120,13 +120,18 @@ class Trajectory:
         K = len(self.t)
         names = [str(n) for n in np.asarray(self.dof_names).reshape(-1)]
         header, columns = [], []
+        bodies = [str(b) for b in np.asarray(self.extra.get("output_bodies", [])).reshape(-1)]
         for key, a in self.arrays().items():
             a = np.asarray(a)
-            if a.ndim == 0 or a.shape[0] != K or a.ndim > 2 or not np.issubdtype(a.dtype, np.number):
+            if a.ndim == 0 or a.shape[0] != K or a.ndim > 3 or not np.issubdtype(a.dtype, np.number):
                 continue
             if a.ndim == 1:
                 header.append(key)
                 columns.append(a.astype(float))
+                continue
+            if a.ndim == 3 and a.shape[1] == len(bodies):   # (K, nb, 3) per output body: key(body)[1], ...
+                header += [c for b in bodies for c in column_names(f"{key}({b})", width=a.shape[2])]
+                columns += list(a.astype(float).reshape(K, -1).T)
                 continue
             header += column_names(key, names if key in DOF_KEYS else None, a.shape[1])
             columns += list(a.astype(float).T)
