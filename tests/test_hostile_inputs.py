@@ -439,3 +439,20 @@ def test_the_csv_of_a_run_holds_its_output_bodies(tmp_path):
         for key in ("r_SN_N", "r_ScN_N", "sigma_SN", "omega_SN_S", "F_hinge_S", "L_hinge_S"):
             got = table[:, [header.index(f"{key}(arm.body[1])[{j}]") for j in (1, 2, 3)]]
             np.testing.assert_array_equal(got, npz[key][:, 0, :])
+
+
+def test_mc_trajectory_has_the_keys_of_kanechain_run(tmp_path):
+    # a scenario with [output]: mc trajectory wrote the file without r_SN_N, r_ScN_N, sigma_SN,
+    # omega_SN_S and output_bodies (the store holds the trajectory's own channels only), exit 0
+    (tmp_path / "s.toml").write_text(NOMINAL.replace(HUB, '[output]\nbodies = "all"\n' + HUB, 1))
+    rc, _, err = cli(_mc_run(tmp_path, scenario=tmp_path / "s.toml", runs=1))
+    assert rc == 0, err
+    rc, _, err = cli(["mc", "trajectory", tmp_path / "out", "0", "-o", tmp_path / "t0.npz"])
+    assert rc == 0 and "has keys the store does not hold (r_SN_N, r_ScN_N" in err, err
+    assert cli(["mc", "scenario", tmp_path / "out", "0", "-o", tmp_path / "r0.toml"])[0] == 0
+    assert cli(["run", tmp_path / "r0.toml", "-o", tmp_path / "r0.npz", "-q"])[0] == 0
+    with np.load(tmp_path / "t0.npz") as got, np.load(tmp_path / "r0.npz") as want:
+        assert sorted(got.files) == sorted(want.files)
+        for key in want.files:
+            if key != "wall_time":
+                np.testing.assert_array_equal(got[key], want[key], err_msg=key)

@@ -303,10 +303,11 @@ def cmd_trajectory(args) -> int:
         raise ModelError("RUN", f"run {args.run} has no trajectory: {meta['status']}")
     layout = store.channels
     scenario = from_dict(scenario_document(prepared.nominal, prepared.dispersions, values or []))
-    if {name for name, _ in layout} != set(prepared.all_channels):
-        # not every channel was kept: the record reproduces the run exactly
-        print(f"kanechain mc: run {args.run} was stored with --keep "
-              f"{','.join(n for n, _ in layout)}; integrating it again from its record",
+    if {name for name, _ in layout} != set(prepared.all_channels) or prepared.unstored:
+        # not all of the run's trajectory is stored: the record reproduces the run exactly
+        why = (f"has keys the store does not hold ({', '.join(prepared.unstored)})"
+               if prepared.unstored else f"was stored with --keep {','.join(n for n, _ in layout)}")
+        print(f"kanechain mc: run {args.run} {why}; integrating it again from its record",
               file=sys.stderr)
         traj = integrate(scenario)
         traj.wall_time = 0.0

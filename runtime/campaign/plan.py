@@ -55,10 +55,17 @@ def channel_shapes(nominal: dict) -> dict[str, tuple]:
     one-step run of the nominal document, so the layout follows whatever the
     integrator records.  ``t`` is one of them: the loop records the times it
     reached, which may differ from the nominal grid by round-off."""
+    return _shapes(_one_step(nominal))
+
+
+def _one_step(nominal: dict) -> Trajectory:
     probe = copy.deepcopy(nominal)
     probe["simulation"]["duration"] = probe["simulation"]["dt"]
     probe["simulation"]["output_dt"] = probe["simulation"]["dt"]
-    traj = integrate(from_dict(probe))
+    return integrate(from_dict(probe))
+
+
+def _shapes(traj: Trajectory) -> dict[str, tuple]:
     rows = traj.t.shape[0]
     return {f.name: getattr(traj, f.name).shape[1:] for f in fields(Trajectory)
             if f.name not in ("dof_names", "dof_labels", "drift_tol") and isinstance(getattr(traj, f.name), np.ndarray)
@@ -84,6 +91,9 @@ class Prepared:
     all_channels: tuple[str, ...]         # every channel a run has
     final_columns: tuple[str, ...]
     conserved: tuple[str, ...]
+    # the keys a run's trajectory file has beyond the channels (the interface layer's:
+    # [output], [[load]], ...), which the store does not hold: mc trajectory integrates again
+    unstored: tuple[str, ...] = ()
 
     @property
     def times(self) -> np.ndarray:
@@ -102,7 +112,8 @@ def prepare(campaign: Campaign) -> Prepared:
     except ModelError as err:
         raise err.with_source(SCENARIO_FILE) from None
     dispersions = read_dispersions(campaign.dispersions_toml, campaign.dispersions_name, nominal)
-    shapes = channel_shapes(nominal)
+    probe = _one_step(nominal)
+    shapes = _shapes(probe)
     unknown = [k for k in campaign.keep if k not in shapes]
     if unknown:
         raise ModelError("--keep", f"no trajectory channel {unknown[0]!r} in this scenario "
@@ -112,4 +123,5 @@ def prepare(campaign: Campaign) -> Prepared:
     keep = ("t", *(k for k in campaign.keep if k != "t"))  # every run keeps its times
     return Prepared(campaign, nominal, scenario, dispersions, tuple(column_names(dispersions)),
                     tuple((k, int(np.prod(shapes[k]))) for k in keep),
-                    tuple(k for k in keep if shapes[k] == ()), tuple(shapes), tuple(finals), cons)
+                    tuple(k for k in keep if shapes[k] == ()), tuple(shapes), tuple(finals), cons,
+                    tuple(probe.extra))
