@@ -317,9 +317,9 @@ def cmd_trajectory(args) -> int:
             block = rows[:, at:at + width]
             arrays[name] = block[:, 0].copy() if name in store.flat else block.copy()
             at += width
-        traj = Trajectory(dof_names=np.array(store.traj.attrs["dof_names"], dtype=str),
-                          dof_labels=np.array(store.traj.attrs["dof_labels"], dtype=str),
-                          name=store.traj.attrs["name"], m_sc=meta["m_sc"], mu=meta["mu"],
+        traj = Trajectory(dof_names=np.array(store.dof_names, dtype=str),
+                          dof_labels=np.array(store.dof_labels, dtype=str),
+                          name=store.name, m_sc=meta["m_sc"], mu=meta["mu"],
                           nonconservative=tuple(meta["nonconservative"]), steps=meta["steps"],
                           rejected=meta["rejected"],
                           # kanechain run's, from the run's scenario and step count

@@ -33,7 +33,7 @@ def hinge_envelopes(store: Store, runs: np.ndarray, path: Path) -> Path | None:
     if "theta" not in kept or not len(runs):
         return None
     plt = pyplot()
-    dofs = list(store.traj.attrs["dof_names"])[:MAX_PANELS]
+    dofs = list(store.dof_names)[:MAX_PANELS]
     theta = store.channel("theta", runs)
     t = store.times
     rows, cols = _grid(len(dofs))

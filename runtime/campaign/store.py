@@ -1,6 +1,7 @@
 """The campaign folder OUT.
 
-    OUT/campaign.toml     seed, runs, retained channels, the dispersion file's name
+    OUT/campaign.toml     seed, runs, retained channels, the dispersion file's name,
+                          the SHA-256 of scenario.toml and dispersions.toml
     OUT/scenario.toml     the nominal scenario every run starts from (output_dt applied)
     OUT/dispersions.toml  the dispersion file, verbatim
     OUT/runs.zarr/        Zarr v3 group, chunks of B consecutive runs along the first axis:
@@ -27,12 +28,14 @@ from __future__ import annotations
 
 import asyncio
 import csv
+import hashlib
 import json
 import math
 import os
 import shutil
 import tempfile
 import tomllib
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -96,7 +99,9 @@ def create(folder, campaign: Campaign, prepared: Prepared, per_chunk: int | None
         (tmp / DISPERSIONS_FILE).write_text(campaign.dispersions_toml)
         (tmp / CAMPAIGN_FILE).write_text(tomli_w.dumps(dict(
             format=FORMAT, seed=campaign.seed, runs=campaign.runs, keep=list(campaign.keep),
-            dispersions_name=campaign.dispersions_name)))
+            dispersions_name=campaign.dispersions_name,
+            scenario_sha256=_sha256(campaign.scenario_toml),
+            dispersions_sha256=_sha256(campaign.dispersions_toml))))
         _arrays(tmp / ARRAYS, campaign.runs, prepared,
                 runs_per_chunk(campaign.runs) if per_chunk is None else per_chunk)
         if folder.is_dir():
@@ -106,6 +111,30 @@ def create(folder, campaign: Campaign, prepared: Prepared, per_chunk: int | None
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return Store(folder)
+
+
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@contextmanager
+def _reading(folder: Path, what: str):
+    """A campaign file or array that cannot be read (a chunk file truncated,
+    a file removed or edited by hand) as one line naming it, not a
+    traceback from deep in Zarr, zstd, JSON or TOML."""
+    try:
+        yield
+    except ModelError:
+        raise
+    except (OSError, RuntimeError, ValueError, KeyError, TypeError) as err:
+        if isinstance(err, KeyError):
+            reason = f"no {err.args[0]!r}"
+        elif isinstance(err, OSError) and err.strerror:
+            reason = err.strerror
+        else:
+            reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ModelError(what, f"cannot be read ({reason}): the campaign folder is damaged",
+                         str(folder)) from None
 
 
 def _umask() -> int:
@@ -144,41 +173,51 @@ class Store:
         self.folder = Path(folder)
         if not is_campaign(self.folder):
             raise ModelError("OUT", "not a campaign folder (no campaign.toml)", str(self.folder))
-        self.group = zarr.open_group(self.folder / ARRAYS, mode="r+")
-        self.traj, self.values, self.final, self.meta = (
-            self.group[k] for k in ("traj", "values", "final", "meta"))
-        self.runs = self.meta.shape[0]
-        self.per_chunk = self.meta.chunks[0]
+        # the arrays' layout and attributes are read here, so that a damaged
+        # store is found before anything runs or is written
+        with _reading(self.folder, ARRAYS):
+            self.group = zarr.open_group(self.folder / ARRAYS, mode="r+")
+            self.traj, self.values, self.final, self.meta = (
+                self.group[k] for k in ("traj", "values", "final", "meta"))
+            self.runs = self.meta.shape[0]
+            self.per_chunk = self.meta.chunks[0]
+            a = self.traj.attrs
+            self.channels = [(str(name), int(w)) for name, w in a["channels"]]
+            # the stored channels with one number per row (1-D in a trajectory file)
+            self.flat = [str(x) for x in a["flat"]]
+            self.dof_names, self.dof_labels = list(a["dof_names"]), list(a["dof_labels"])
+            self.name = str(a["name"])
+            self.value_columns = [str(c) for c in self.values.attrs["columns"]]
+            self.final_columns = [str(c) for c in self.final.attrs["columns"]]
 
     def campaign(self) -> Campaign:
-        info = tomllib.loads((self.folder / CAMPAIGN_FILE).read_text())
+        """The campaign as made; its scenario and dispersion files must be the
+        ones it was made with (a run of an edited scenario would mix two
+        campaigns in one folder)."""
+        with _reading(self.folder, CAMPAIGN_FILE):
+            info = tomllib.loads((self.folder / CAMPAIGN_FILE).read_text())
         if info.get("format") != FORMAT:
             raise ModelError("format", f"campaign format {info.get('format')!r}, this kanechain "
                                        f"reads {FORMAT}", str(self.folder / CAMPAIGN_FILE))
-        return Campaign((self.folder / SCENARIO_FILE).read_text(),
-                        (self.folder / DISPERSIONS_FILE).read_text(), info["dispersions_name"],
-                        int(info["seed"]), int(info["runs"]), tuple(info["keep"]))
+        texts = {}
+        for name in (SCENARIO_FILE, DISPERSIONS_FILE):
+            with _reading(self.folder, name):
+                texts[name] = (self.folder / name).read_text()
+            # (a campaign made before the digests were recorded has none)
+            digest = info.get(f"{Path(name).stem}_sha256")
+            if digest is not None and digest != _sha256(texts[name]):
+                raise ModelError(name, "changed since the campaign was made (its SHA-256 is not "
+                                       "the one campaign.toml records): put the original back, "
+                                       "or start a new campaign from the changed file",
+                                 str(self.folder))
+        with _reading(self.folder, CAMPAIGN_FILE):
+            return Campaign(texts[SCENARIO_FILE], texts[DISPERSIONS_FILE], str(info["dispersions_name"]),
+                            int(info["seed"]), int(info["runs"]), tuple(str(k) for k in info["keep"]))
 
     @property
     def times(self) -> np.ndarray:
-        return self.group["t"][:]
-
-    @property
-    def channels(self) -> list[tuple[str, int]]:
-        return [(name, int(w)) for name, w in self.traj.attrs["channels"]]
-
-    @property
-    def flat(self) -> list[str]:
-        """The stored channels with one number per row (1-D in a trajectory file)."""
-        return list(self.traj.attrs["flat"])
-
-    @property
-    def value_columns(self) -> list[str]:
-        return list(self.values.attrs["columns"])
-
-    @property
-    def final_columns(self) -> list[str]:
-        return list(self.final.attrs["columns"])
+        with _reading(self.folder, f"{ARRAYS}/t"):
+            return self.group["t"][:]
 
     def clean(self) -> None:
         """Remove what a killed writer left: temporary chunk files."""
@@ -189,7 +228,8 @@ class Store:
         """A boolean per run: its result is stored."""
         out = np.zeros(self.runs, bool)
         for start in range(0, self.runs, BLOCK):
-            block = self.meta[start:start + BLOCK]
+            with _reading(self.folder, f"{ARRAYS}/meta"):
+                block = self.meta[start:start + BLOCK]
             out[start:start + len(block)] = [m != "" for m in block]
         return out
 
@@ -197,7 +237,8 @@ class Store:
         """Whether each of these runs is stored."""
         if not runs:
             return []
-        return [m != "" for m in self.meta.get_orthogonal_selection((np.array(runs),))]
+        with _reading(self.folder, f"{ARRAYS}/meta"):
+            return [m != "" for m in self.meta.get_orthogonal_selection((np.array(runs),))]
 
     def batches(self, runs) -> list[list[int]]:
         """``runs`` grouped by the chunk that holds them, in order: the tasks
@@ -230,14 +271,17 @@ class Store:
                 array.set_orthogonal_selection((np.array(runs),), values)
 
     def run_meta(self, i: int) -> dict:
-        text = str(self.meta[i])
-        return json.loads(text) if text else {}
+        with _reading(self.folder, f"{ARRAYS}/meta"):
+            text = str(self.meta[i])
+            return json.loads(text) if text else {}
 
     def run_values(self, i: int) -> np.ndarray:
-        return self.values[i]
+        with _reading(self.folder, f"{ARRAYS}/values"):
+            return self.values[i]
 
     def run_rows(self, i: int) -> np.ndarray:
-        return self.traj[i]
+        with _reading(self.folder, f"{ARRAYS}/traj"):
+            return self.traj[i]
 
     def channel(self, name: str, runs: np.ndarray) -> np.ndarray:
         """(len(runs), K, width) of one channel over the given runs."""
@@ -247,8 +291,9 @@ class Store:
                 out = np.empty((len(runs), len(self.times), width))
                 for b in range(0, len(runs), BLOCK):
                     idx = runs[b:b + BLOCK]
-                    out[b:b + len(idx)] = self.traj.get_orthogonal_selection(
-                        (idx, slice(None), slice(at, at + width)))
+                    with _reading(self.folder, f"{ARRAYS}/traj"):
+                        out[b:b + len(idx)] = self.traj.get_orthogonal_selection(
+                            (idx, slice(None), slice(at, at + width)))
                 return out
             at += width
         raise KeyError(name)
@@ -256,10 +301,15 @@ class Store:
     def table(self):
         """Stream (run, meta, values row, final row) over every run, in order."""
         for start in range(0, self.runs, BLOCK):
-            meta, values, final = (a[start:start + BLOCK] for a in (self.meta, self.values, self.final))
+            block = []
+            for name, array in (("meta", self.meta), ("values", self.values), ("final", self.final)):
+                with _reading(self.folder, f"{ARRAYS}/{name}"):
+                    block.append(array[start:start + BLOCK])
+            meta, values, final = block
+            with _reading(self.folder, f"{ARRAYS}/meta"):
+                metas = [json.loads(str(m)) if str(m) else {} for m in meta]
             for k in range(len(meta)):
-                text = str(meta[k])
-                yield start + k, (json.loads(text) if text else {}), values[k], final[k]
+                yield start + k, metas[k], values[k], final[k]
 
     def write_summary(self) -> Path:
         """OUT/summary.csv: run, status, the dispersed values, the final-state
