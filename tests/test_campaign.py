@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from kanechain.campaign.store import Store
 from kanechain.cli import main
+from kanechain.derivation.model import ModelError
 from kanechain.derivation.reference import mrp_to_dcm
 from kanechain.simulation.trajectory import load as load_trajectory
 
@@ -391,6 +392,55 @@ def test_killed_dask_worker_does_not_lose_or_repeat_runs(tmp_path):
     assert_same_folder(ref, out)
 
 
+def _run_dask_cancelling(reference: Path, out: Path) -> list:
+    """run_dask on a fresh copy of ``reference``'s campaign, with a second
+    client force-cancelling every task in flight as the first batch is stored
+    (what the scheduler does to a client whose connection broke: seen under
+    load as FutureCancelledError 'already forgotten', which ended the
+    campaign with a traceback).  The keys it cancelled."""
+    from distributed import Client, Future, LocalCluster
+
+    from kanechain.campaign import executor
+    from kanechain.campaign.plan import prepare
+    from kanechain.campaign.store import create
+
+    done = Store(reference)
+    campaign = done.campaign()
+    prepared = prepare(campaign)
+    store = create(out, campaign, prepared, done.per_chunk)
+    cancelled: list = []
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster, \
+            Client(cluster) as client, Client(cluster) as other:
+        def on_done(outcomes):
+            if not cancelled:
+                keys = [k for k in client.futures if str(k).startswith("kanechain-mc-")]
+                other.cancel([Future(k, other) for k in keys], force=True)
+                cancelled.extend(keys)
+        executor.run_dask(prepared, store, store.batches(range(store.runs)), client, on_done)
+    store.write_summary()
+    return cancelled
+
+
+def test_cancelled_dask_tasks_are_submitted_again(reference, tmp_path):
+    out = tmp_path / "out"
+    cancelled = _run_dask_cancelling(reference, out)
+    assert cancelled  # the batch in flight beside the stored one
+    assert_same_folder(reference, out)
+
+
+def test_a_task_cancelled_too_often_stops_the_campaign_in_one_line(reference, tmp_path,
+                                                                   monkeypatch):
+    """(and shows that the test above went through the cancellation)"""
+    from kanechain.campaign import executor
+
+    monkeypatch.setattr(executor, "MAX_CANCELLED", 0)
+    with pytest.raises(ModelError, match=r"--scheduler: the cluster cancelled the task of runs? "
+                                         r"\d+(-\d+)? 1 times \(.*\); the finished runs are kept "
+                                         r"\(kanechain mc resume .*out\)"):
+        _run_dask_cancelling(reference, tmp_path / "out")
+
+
 # -- bad input: exit 2, one line, nothing written ----------------------------
 
 GOOD = '[[dispersion]]\nkey = "hub.mass"\ndist = "normal"\nstd = 1.0\n'
@@ -516,6 +566,7 @@ def test_a_campaign_needs_no_scipy(tmp_path):
 import sys
 sys.modules["scipy"] = None
 from kanechain.cli import main
+from kanechain.derivation.model import ModelError
 from kanechain.campaign import worker
 from kanechain.campaign.store import Store
 out = {str(tmp_path / "out")!r}

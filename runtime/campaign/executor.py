@@ -16,7 +16,9 @@ driver that dies takes its workers with it (``orphans``).
 Dask workers send their results back and the driver writes them, so they need
 no shared disk.  The scheduler reschedules the tasks of a lost worker; a batch
 that lost its worker too often (KilledWorker) is split into single runs, and
-a single run that did is recorded as failed.
+a single run that did is recorded as failed.  A task the scheduler cancels
+(it drops a client's tasks when the client's connection breaks, even for a
+moment) is submitted again, up to MAX_CANCELLED times a batch.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import json
 import multiprocessing
 import os
 from collections import deque
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Callable
@@ -41,6 +43,7 @@ from .worker import Outcome
 IN_FLIGHT = 2  # batches queued per worker: enough to keep it busy, little held in memory
 WORKER_DIED = "worker process died while running it"
 CONNECT_TIMEOUT = "10s"
+MAX_CANCELLED = 3  # times one batch's Dask task may be cancelled before the campaign stops
 
 
 def default_workers() -> int:
@@ -167,14 +170,17 @@ def run_dask(prepared: Prepared, store: Store, batches: list[list[int]], client,
     from distributed import KilledWorker, as_completed
 
     campaign = prepared.campaign
-    shared = client.scatter(campaign, broadcast=True, hash=False)
+    shared = [client.scatter(campaign, broadcast=True, hash=False)]
     slots = IN_FLIGHT * max(1, sum(client.nthreads().values()))
     pending = deque(batches)
     tasks: dict = {}
+    cancelled: dict[int, int] = {}  # first run of a batch -> times its task was cancelled
 
     def submit(batch):
-        future = client.submit(worker.run_batch_on, shared, batch, pure=False,
-                               key=f"kanechain-mc-{campaign.digest[:16]}-{batch[0]}-{len(batch)}")
+        again = cancelled.get(batch[0], 0)  # (a new key: the scheduler may still hold the old one)
+        future = client.submit(worker.run_batch_on, shared[0], batch, pure=False,
+                               key=f"kanechain-mc-{campaign.digest[:16]}-{batch[0]}-{len(batch)}"
+                                   + (f"-again{again}" if again else ""))
         tasks[future.key] = batch
         return future
 
@@ -189,6 +195,21 @@ def run_dask(prepared: Prepared, store: Store, batches: list[list[int]], client,
                 results = []
             else:
                 results = [worker.failed(prepared, batch[0], WORKER_DIED, _nan_values(prepared))]
+        except CancelledError as err:
+            # the scheduler forgot the task: the client lost its connection (it
+            # reconnects, but the scheduler drops a lost client's tasks and data)
+            # or someone cancelled it; nothing of the batch is stored, so run it again
+            cancelled[batch[0]] = cancelled.get(batch[0], 0) + 1
+            if cancelled[batch[0]] > MAX_CANCELLED:
+                runs = f"run {batch[0]}" if len(batch) == 1 else f"runs {batch[0]}-{batch[-1]}"
+                raise ModelError("--scheduler", f"the cluster cancelled the task of {runs} "
+                                                f"{MAX_CANCELLED + 1} times ({getattr(err, 'reason', err)}); "
+                                                f"the finished runs are kept (kanechain mc resume "
+                                                f"{store.folder})") from None
+            if shared[0].status != "finished":
+                shared[0] = client.scatter(campaign, broadcast=True, hash=False)
+            pending.appendleft(batch)
+            results = []
         future.release()
         if results:
             store.write(results)
