@@ -34,6 +34,11 @@ retained initial state; and Basilisk's runs against kanechain integrating
 the same drawn values, whose hinge-angle difference must be far below the
 run-to-run spread.
 
+kanechain's campaigns run 5 times for each worker count, the counts
+interleaved, and its rows hold the median (``--rounds``): one campaign of
+200 panel runs takes 3-6 s, where this shared machine's speed drifts by
+20 %; Basilisk's take minutes each and run once.
+
 Rows ``{"benchmark": "mc", "impl": "kanechain-mc" | "basilisk-mc",
 "workers": K, "runs": N, "runs_per_s": x}`` are merged into
 ``benchmarks/results.json``.
@@ -43,6 +48,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
+import statistics
 import tempfile
 import time
 import tomllib
@@ -97,10 +104,10 @@ def dispersion_file() -> str:
 
 # -- kanechain ---------------------------------------------------------------
 
-def kanechain_campaign(folder: Path, runs: int, workers: int) -> tuple[float, Path]:
+def kanechain_campaign(folder: Path, runs: int, workers: int, round_: int = 0) -> tuple[float, Path]:
     disp = folder / "dispersions.toml"
     disp.write_text(dispersion_file())
-    out = folder / f"kanechain_{workers}"
+    out = folder / f"kanechain_{workers}_{round_}"
     start = time.perf_counter()
     rc = kanechain_main(["mc", "run", str(SCENARIO), "--dispersions", str(disp), "-n", str(runs),
                          "--seed", "1", "-o", str(out), "--workers", str(workers), "-q",
@@ -371,6 +378,10 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     p.add_argument("--check", type=int, default=4, help="runs checked for applied dispersions")
     p.add_argument("--no-save", action="store_true", help="do not write benchmarks/results.json")
+    p.add_argument("--rounds", type=int, default=5,
+                   help="kanechain campaigns per worker count, interleaved (median)")
+    p.add_argument("--cost-batches", type=int, default=15,
+                   help="batches timed for the per-run cost beyond the integration (median)")
     p.add_argument("--ceiling-runs", type=int, default=30,
                    help="plain runs per process and round of the 2-process ceiling (0: skip it)")
     args = p.parse_args(argv)
@@ -385,14 +396,24 @@ def main(argv=None) -> int:
               f"(thread siblings {c['thread_siblings']})", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
+        # each worker count's campaign args.rounds times, the counts interleaved (a
+        # campaign of 200 panel runs takes 3-6 s, where the machine's speed drifts)
+        walls: dict[int, list[float]] = {w: [] for w in args.workers}
+        for k in range(args.rounds):
+            for workers in args.workers:
+                wall, out = kanechain_campaign(folder, args.runs, workers, k)
+                if k == 0:
+                    check_kanechain(out, range(min(args.check, args.runs)))
+                walls[workers].append(wall)
+                if k > 0:
+                    shutil.rmtree(out)
         for workers in args.workers:
-            wall, out = kanechain_campaign(folder, args.runs, workers)
-            check_kanechain(out, range(min(args.check, args.runs)))
+            wall = statistics.median(walls[workers])
             rate = args.runs / wall
             row = {"benchmark": "mc", "impl": "kanechain-mc", "workers": workers, "runs": args.runs,
-                   "runs_per_s": rate, "seconds": wall}
+                   "runs_per_s": rate, "seconds": wall, "rounds": args.rounds}
             if workers == 1 and args.runs >= 2 * runs_per_chunk(args.runs):
-                cost = per_run_cost(out)
+                cost = per_run_cost(folder / "kanechain_1_0", batches=args.cost_batches)
                 row.update(cost)
                 print(f"one run: integration {cost['integration_s'] * 1e3:.1f} ms, whole run in the "
                       f"worker {cost['worker_s_per_run'] * 1e3:.1f} ms (+{cost['overhead_ms_per_run']:.2f} ms, "
@@ -400,7 +421,8 @@ def main(argv=None) -> int:
                       f"{cost['timed_batches']} batches of {cost['runs_per_batch']} runs)")
             rows.append(row)
             print(f"kanechain-mc  workers {workers}: {args.runs} runs in {wall:.3g} s, "
-                  f"{rate:.3g} runs/s", flush=True)
+                  f"{rate:.3g} runs/s (median of {args.rounds} interleaved rounds: "
+                  f"{', '.join(f'{w:.3g}' for w in walls[workers])} s)", flush=True)
         for workers in args.workers:
             wall, mc = basilisk_campaign(folder, args.runs, workers)
             checks[f"basilisk_{workers}"] = check_basilisk(mc, range(min(args.check, args.runs)))

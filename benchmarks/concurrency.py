@@ -75,19 +75,41 @@ def _round(path: str, procs: int, runs: int, ctx) -> tuple[list, list, list, flo
             [x for g in got for x in g[2]], procs * runs / elapsed)
 
 
+def _busy_s() -> float | None:
+    """CPU seconds the whole machine has been busy (all CPUs; /proc/stat's
+    first line less idle and iowait; steal counts: it is time a host gave to
+    others), or None where there is no /proc/stat."""
+    try:
+        fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return None
+    total = sum(fields[:8])  # user .. steal (guest is counted in user)
+    return (total - fields[3] - fields[4]) / os.sysconf("SC_CLK_TCK")
+
+
+def _own_s() -> float:
+    """CPU seconds of this process and its finished children."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def measure(path: Path = SCENARIO, runs: int = 30, rounds: int = 5) -> dict:
     ctx = multiprocessing.get_context("spawn")
-    load_before = os.getloadavg()[0]
+    busy0, own0, wall0 = _busy_s(), _own_s(), time.perf_counter()
     kinds = {1: ([], [], [], []), 2: ([], [], [], [])}
     for _ in range(rounds):
         for procs in (1, 2):
             wall, cpu, loop, rate = _round(str(path), procs, runs, ctx)
             for acc, new in zip(kinds[procs], (wall, cpu, loop, [rate])):
                 acc.extend(new)
-    # the 1-minute load average around the measurement: other jobs on the
-    # machine slow the pair's wall time, not the fastest run's
+    # what other jobs kept busy meanwhile, in CPUs: the machine's busy time
+    # less this measurement's own (a load average would count the benchmark's
+    # own processes, and the steps of make bench before it); other jobs slow
+    # the pair's wall time, not the fastest run's
+    busy1, own1, wall1 = _busy_s(), _own_s(), time.perf_counter()
+    other = None if busy0 is None else max(0.0, (busy1 - busy0) - (own1 - own0)) / (wall1 - wall0)
     out = {"scenario": path.name, "runs_per_process": runs, "rounds": rounds,
-           "thread_siblings": topology(), "load_average": max(load_before, os.getloadavg()[0])}
+           "thread_siblings": topology(), "other_load": other}
     for procs, (wall, cpu, loop, rates) in kinds.items():
         out[procs] = {"run_s": statistics.median(wall), "run_cpu_s": statistics.median(cpu),
                       "loop_s": statistics.median(loop), "min_run_s": min(wall),
@@ -103,12 +125,12 @@ def row(c: dict, procs: int) -> dict:
     """The results.json row of ``measure``'s figures for 1 or 2 processes."""
     return {"benchmark": "mc", "impl": "plain-run", "workers": procs,
             **{k: c[procs][k] for k in ("runs_per_s", "run_s", "min_run_s", "run_cpu_s")},
-            "load_average": c["load_average"]}
+            "other_load": c["other_load"]}
 
 
 def check(c: dict) -> dict:
     return {k: c[k] for k in ("thread_siblings", "slowdown", "ceiling", "runs_per_process", "rounds",
-                              "load_average")}
+                              "other_load")}
 
 
 def main(argv=None) -> int:

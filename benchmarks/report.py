@@ -224,11 +224,15 @@ def mc_lines(rows: list[dict], ceiling: dict | None) -> list[str]:
                      f"at once give {x:.2f}x the runs/s of one alone; median run "
                      f"{plain[1]['run_s'] * 1e3:.1f} ms alone, {plain[2]['run_s'] * 1e3:.1f} ms two at once, "
                      f"fastest {plain[1]['min_run_s'] * 1e3:.1f} / {plain[2]['min_run_s'] * 1e3:.1f} ms{where}")
-        load = plain[1].get("load_average")
-        if load is not None and load > 0.5:
-            lines.append(f"- measured at a load average of {load:.1f} (other jobs): the medians and the "
-                         "ratio show that load, not the CPUs; the figure that decides is one taken on a "
-                         "quiet machine")
+        other, load = plain[1].get("other_load"), plain[1].get("load_average")
+        if other is not None:
+            lines.append(f"- other jobs kept {other:.2f} CPUs busy meanwhile (the machine's busy time "
+                         "less the measurement's own)" + (
+                             ": the medians and the ratio show that load, not the CPUs; the figure "
+                             "that decides is one taken on a quiet machine" if other > 0.2 else ""))
+        elif load is not None and load > 0.5:  # figures taken before other_load was measured
+            lines.append(f"- measured at a 1-minute load average of {load:.1f}, which counts the "
+                         "benchmark's own processes too")
     return lines + [""]
 
 
