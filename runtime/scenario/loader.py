@@ -197,12 +197,8 @@ def _knots(t: Table, keys: tuple, folder: Path) -> dict:
                 raise ModelError(t.key(other), "give the knots or a csv file, not both")
         name = t.string("csv")
         with within(t.where):   # its errors name t.csv and the file's line
-            times, values = read_csv_columns(folder / name, sum(width.values()))
-        out, col = {}, 0
-        for key in keys:
-            out[key] = _linear(t, times, values[:, col:col + width[key]], "csv", "csv")
-            col += width[key]
-        return out
+            times, columns = _csv_knots(folder / name, keys)
+        return {key: _linear(t, times, block, "csv", "csv") for key, block in columns.items()}
     times = t.numbers("t", None)
     given = [key for key in keys if t.has(key)]
     if times is None or not given:
@@ -218,6 +214,18 @@ def _knots(t: Table, keys: tuple, folder: Path) -> dict:
 def _widths(keys: tuple) -> dict:
     """Numbers per knot of each key of a profile table: one for a motor's "u", else 3."""
     return {key: 1 if key == "u" else 3 for key in keys}
+
+
+def _csv_knots(path: Path, keys: tuple) -> tuple[np.ndarray, dict]:
+    """A CSV file of knots: its times and, for each key in order, its columns
+    (K, width) after the time column."""
+    width = _widths(keys)
+    times, values = read_csv_columns(path, sum(width.values()))
+    out, col = {}, 0
+    for key in keys:
+        out[key] = values[:, col:col + width[key]]
+        col += width[key]
+    return times, out
 
 
 # the value keys of the profile tables of [input] (a [load.profile]'s follow its load's frames)
@@ -238,13 +246,10 @@ def inline_csv(doc: dict, folder: Path) -> dict:
               for row in out.get("load", []) if "profile" in row]
     for table, keys in given:
         if "csv" in table:
-            width = _widths(keys)
-            times, values = read_csv_columns(folder / table.pop("csv"), sum(width.values()))
-            table["t"], col = times.tolist(), 0
-            for key in keys:
-                block = values[:, col:col + width[key]]
-                table[key] = (block[:, 0] if width[key] == 1 else block).tolist()
-                col += width[key]
+            times, columns = _csv_knots(folder / table.pop("csv"), keys)
+            table["t"] = times.tolist()
+            for key, block in columns.items():
+                table[key] = (block[:, 0] if block.shape[1] == 1 else block).tolist()
     return out
 
 
