@@ -399,21 +399,23 @@ def main(argv=None) -> int:
         # each worker count's campaign args.rounds times, the counts interleaved (a
         # campaign of 200 panel runs takes 3-6 s, where the machine's speed drifts)
         walls: dict[int, list[float]] = {w: [] for w in args.workers}
+        first: dict[int, Path] = {}  # each worker count's first campaign, kept for the checks
         for k in range(args.rounds):
             for workers in args.workers:
                 wall, out = kanechain_campaign(folder, args.runs, workers, k)
-                if k == 0:
-                    check_kanechain(out, range(min(args.check, args.runs)))
                 walls[workers].append(wall)
-                if k > 0:
+                if workers in first:
                     shutil.rmtree(out)
+                else:
+                    first[workers] = out
+                    check_kanechain(out, range(min(args.check, args.runs)))
         for workers in args.workers:
             wall = statistics.median(walls[workers])
             rate = args.runs / wall
             row = {"benchmark": "mc", "impl": "kanechain-mc", "workers": workers, "runs": args.runs,
                    "runs_per_s": rate, "seconds": wall, "rounds": args.rounds}
             if workers == 1 and args.runs >= 2 * runs_per_chunk(args.runs):
-                cost = per_run_cost(folder / "kanechain_1_0", batches=args.cost_batches)
+                cost = per_run_cost(first[1], batches=args.cost_batches)
                 row.update(cost)
                 print(f"one run: integration {cost['integration_s'] * 1e3:.1f} ms, whole run in the "
                       f"worker {cost['worker_s_per_run'] * 1e3:.1f} ms (+{cost['overhead_ms_per_run']:.2f} ms, "
