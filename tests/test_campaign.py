@@ -262,7 +262,9 @@ def _driver(args, cwd):
 def _workers_of(pid: int) -> list[int]:
     """The pool worker processes of a driver."""
     children = [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
-    return [c for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+    # (forked workers have the driver's command line; multiprocessing's
+    # resource tracker, where there is one, is no worker)
+    return [c for c in children if b"resource_tracker" not in Path(f"/proc/{c}/cmdline").read_bytes()]
 
 
 def _group(pgid: int) -> dict[int, str]:

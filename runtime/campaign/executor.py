@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import sys
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -45,6 +46,18 @@ WORKER_DIED = "worker process died while running it"
 CONNECT_TIMEOUT = "10s"
 MAX_CANCELLED = 3  # times one batch's Dask task may be cancelled before the campaign stops
 
+# How a local worker starts.  fork on Linux: a copy of the driver, its modules
+# (numpy, Zarr, the compiled kernels) and its preparation already in memory,
+# ready in milliseconds.  A spawned worker started a fresh interpreter that
+# imported all of them and the driver's main module again: 0.4-0.6 s per
+# campaign before its first run, which held 2 workers to 1.76x the runs/s of 1
+# on 200 panel runs (fork: 1.97x).  The threads the driver may run when it
+# forks are Zarr's event loop (Zarr starts a new one in a forked child:
+# os.register_at_fork) and tqdm's monitor (a worker draws no bar); a worker
+# opens the store itself.  Elsewhere spawn, the platform's safe default (on
+# macOS, fork is unsafe with the system's libraries).
+START_METHOD = "fork" if sys.platform.startswith("linux") else "spawn"
+
 
 def default_workers() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
@@ -63,8 +76,7 @@ def run_local(prepared: Prepared, store: Store, batches: list[list[int]], worker
 
 
 def _pool(prepared: Prepared, store: Store, workers: int) -> ProcessPoolExecutor:
-    # spawn: a fresh interpreter per worker, whatever threads the driver runs
-    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(START_METHOD),
                                initializer=_start_local, initargs=(prepared, str(store.folder)))
 
 

@@ -1,13 +1,15 @@
 """A local worker process ends when the driver that started it dies.
 
 A pool worker waits for its next batch on a queue whose write end it holds
-itself (multiprocessing passes both ends to a spawned child), so a driver
-killed with SIGKILL never wakes it: it would sit idle for ever.  Every
-spawned child has its parent's sentinel, a pipe that the parent alone writes
-to and that reads end-of-file the moment the parent is gone (its process
-ended, however); a daemon thread waits on it and ends the process.  This
-works on every platform multiprocessing spawns on, whether the worker is
-idle or running a batch (the integration releases the GIL, and Python code
+itself (a child gets both ends, forked or spawned), so a driver killed with
+SIGKILL never wakes it: it would sit idle for ever.  Every multiprocessing
+child has its parent's sentinel, a pipe that reads end-of-file the moment
+the parent is gone (its process ended, however); a daemon thread waits on it
+and ends the process.  (A forked child also holds the write ends of the
+sentinels of the children forked before it; it ends on its own sentinel,
+which releases theirs, so the last one started ends first and the others
+follow.)  This works with every start method, whether the worker is idle or
+running a batch (the integration releases the GIL, and Python code
 hands it over every few milliseconds).  A batch cut short this way is not
 stored, as after any kill: ``mc resume`` runs it again.
 """
@@ -23,7 +25,7 @@ ORPHANED = 70  # the exit status of a worker whose driver died (EX_SOFTWARE)
 
 
 def exit_with_parent() -> None:
-    """In a spawned child: end this process as soon as its parent is gone
+    """In a multiprocessing child: end this process as soon as its parent is gone
     (at once when it is gone already).  Nothing in a process that has no
     multiprocessing parent."""
     parent = multiprocessing.parent_process()

@@ -52,8 +52,9 @@ def start_local(prepared: Prepared, folder: str) -> None:
 
 def use(prepared: Prepared, folder: str | None = None) -> None:
     """Take a preparation made elsewhere (the local pool's initializer: the
-    driver's, which arrives pickled in 12 kB, where preparing again costs
-    every worker 0.14 s, a probe run included)."""
+    driver's, inherited by a forked worker or pickled in 12 kB to a spawned
+    one, where preparing again costs every worker 0.14 s, a probe run
+    included)."""
     global _prepared, _store
     _prepared = prepared
     _store = None if folder is None else Store(Path(folder))
