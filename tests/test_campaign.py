@@ -580,3 +580,25 @@ assert "scipy" not in [m.split(".")[0] for m in sys.modules if sys.modules[m] is
 """
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.parametrize("n", range(1, 13))
+def test_every_column_of_the_hinge_figure_shows_its_time_axis(n):
+    """Below the lowest panel of each column (above an empty slot of the
+    last row too, where sharex had hidden it) the time axis has its label
+    and tick labels; the panels above another panel have none."""
+    from kanechain.analysis.plotting import pyplot
+    from kanechain.campaign.figures import _grid, time_axes
+
+    rows, cols = _grid(n)
+    fig, axes = pyplot().subplots(rows, cols, sharex=True, squeeze=False)
+    time_axes(axes, n)
+    fig.canvas.draw()
+    for j, ax in enumerate(axes.flat):
+        assert ax.get_visible() == (j < n)
+        if j < n:
+            lowest = j + cols >= n
+            labels = [t.get_text() for t in ax.get_xticklabels() if t.get_visible()]
+            assert (ax.get_xlabel() == "t (s)") == lowest, (n, j)
+            assert bool(labels) and all(labels) if lowest else not any(labels), (n, j, labels)
+    pyplot().close(fig)

@@ -23,6 +23,13 @@ DAMAGE = [
      "runs.zarr/final: cannot be read (Zstd decompression error"),
     ("truncate runs.zarr/traj/c/0/0/0", ("trajectory",),
      "runs.zarr/traj: cannot be read (Zstd decompression error"),
+    # a chunk file removed: Zarr would read the runs on record as ok as NaN
+    ("remove runs.zarr/values/c/0/0", ("summary", "resume", "trajectory", "scenario"),
+     "runs.zarr/values/c/0/0: missing (the chunk file of run 0, stored as finished)"),
+    ("remove runs.zarr/final/c/0/0", ("summary", "resume", "trajectory", "scenario"),
+     "runs.zarr/final/c/0/0: missing (the chunk file of run 0, stored as finished)"),
+    ("remove runs.zarr/traj/c/0/0/0", ("summary", "resume", "trajectory", "scenario"),
+     "runs.zarr/traj/c/0/0/0: missing (the chunk file of run 0, stored as finished)"),
     ("garble runs.zarr/meta/zarr.json", ("summary", "resume", "trajectory", "scenario"),
      "runs.zarr: cannot be read (Expecting value"),
     ("remove runs.zarr/traj", ("summary", "resume", "trajectory", "scenario"),

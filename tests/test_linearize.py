@@ -112,7 +112,7 @@ def test_at_time_is_the_run_state_there():
                         traj.theta[k], traj.theta_dot[k]])
     assert np.array_equal(lin.x, x) and lin.t == 10.0
     assert np.allclose(lin.A, jacobian(s, 10.0, x).A, rtol=0, atol=1e-12 * np.abs(lin.A).max())
-    with pytest.raises(ModelError, match="at: 30 s is outside the run, 0 to 20 s"):
+    with pytest.raises(ModelError, match="--at: 30 s is outside the run, 0 to 20 s"):
         linear.linearize(s, at=30.0)
 
 
@@ -162,7 +162,7 @@ def test_command_line(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--at", "-1"], "--at: must be a finite time >= 0 s"),
     (["--at", "nan"], "--at: must be a finite time >= 0 s"),
-    (["--at", "601"], "at: 601 s is outside the run, 0 to 600 s"),
+    (["--at", "601"], "--at: 601 s is outside the run, 0 to 600 s"),
     (["--inputs", "L_B[0]"], "inputs: 'L_B[0]' matches none"),
     (["--outputs", "nope*"], "outputs: 'nope*' matches none"),
 ])
@@ -239,7 +239,7 @@ def test_no_equilibrium_is_one_line(tmp_path, capsys):
     out = tmp_path / "lin.npz"
     assert main(["linearize", str(PANEL), "--at", "equilibrium", "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("kanechain: at: no equilibrium at the scenario's attitude") and err.count("\n") == 1
+    assert err.startswith("kanechain: --at: no equilibrium at the scenario's attitude") and err.count("\n") == 1
     assert not out.exists()
 
 

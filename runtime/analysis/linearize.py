@@ -105,7 +105,7 @@ def operating_point(scenario: Scenario, at: float) -> tuple:
     (0 <= at <= duration), integrated there with the scenario's own settings."""
     duration = scenario.simulation.duration
     if not (0.0 <= at <= duration):
-        raise ModelError("at", f"{at:g} s is outside the run, 0 to {duration:g} s")
+        raise ModelError("--at", f"{at:g} s is outside the run, 0 to {duration:g} s")
     if at == 0.0:
         sm = build(scenario, watch=False)
         x = initial_state(scenario, sm.mass_props)
@@ -151,13 +151,13 @@ def equilibrium(scenario: Scenario, iterations: int = 50) -> tuple:
             break
     else:
         if n and np.abs(acc()[3:]).max() > 1e-10 * max(1.0, np.abs(sm.derivative(0.0, x)).max()):
-            raise ModelError("at", f"no structural equilibrium found: the hinge accelerations are "
-                                   f"still {np.abs(acc()[3:]).max():.3g} after {iterations} Newton steps")
+            raise ModelError("--at", f"no structural equilibrium found: the hinge accelerations are "
+                                     f"still {np.abs(acc()[3:]).max():.3g} after {iterations} Newton steps")
     omega_dot = acc()[:3]
     if np.abs(omega_dot).max() > 1e-12 * max(1.0, np.abs(sm.derivative(0.0, x)).max()):
-        raise ModelError("at", f"no equilibrium at the scenario's attitude: at rest the hub still "
-                               f"accelerates at {np.abs(omega_dot).max():.3g} rad/s^2 (its controller, "
-                               f"loads or gravity gradient turn it)")
+        raise ModelError("--at", f"no equilibrium at the scenario's attitude: at rest the hub still "
+                                 f"accelerates at {np.abs(omega_dot).max():.3g} rad/s^2 (its controller, "
+                                 f"loads or gravity gradient turn it)")
     return sm, x
 
 

@@ -28,6 +28,19 @@ def _grid(n: int):
     return math.ceil(n / cols), cols
 
 
+def time_axes(axes, n: int) -> None:
+    """The first ``n`` panels of a grid that shares its time axis: the rest
+    hidden, and the time axis labelled under the lowest panel of each column,
+    also where it stands above an empty slot of the last row (sharex shows
+    tick labels on the bottom row only)."""
+    cols = axes.shape[1]
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    for j in range(max(0, n - cols), n):
+        axes.flat[j].set_xlabel("t (s)")
+        axes.flat[j].tick_params(axis="x", labelbottom=True)
+
+
 def hinge_envelopes(store: Store, runs: np.ndarray, path: Path) -> Path | None:
     kept = dict(store.channels)
     if "theta" not in kept or not len(runs):
@@ -45,10 +58,7 @@ def hinge_envelopes(store: Store, runs: np.ndarray, path: Path) -> Path | None:
         ax.set_title(dof, fontsize=9)
         ax.set_ylabel("deg")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(dofs):]:
-        ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("t (s)")
+    time_axes(axes, len(dofs))
     axes.flat[0].legend(fontsize=7, loc="best")
     return finish(fig, f"hinge angles over {len(runs)} runs: median and 1-99 % envelope", path)
 

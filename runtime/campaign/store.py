@@ -225,13 +225,38 @@ class Store:
             tmp.unlink(missing_ok=True)
 
     def done(self) -> np.ndarray:
-        """A boolean per run: its result is stored."""
+        """A boolean per run: its result is stored (and its chunk files are there)."""
         out = np.zeros(self.runs, bool)
         for start in range(0, self.runs, BLOCK):
             with _reading(self.folder, f"{ARRAYS}/meta"):
                 block = self.meta[start:start + BLOCK]
+                metas = [json.loads(str(m)) if str(m) else {} for m in block]
             out[start:start + len(block)] = [m != "" for m in block]
+            self.check_chunks(start, metas)
         return out
+
+    def check_chunks(self, start: int, metas: list[dict]) -> None:
+        """The data chunk files of the runs ``start``, ``start + 1``, ... whose
+        ``metas`` say ok.  Zarr reads a chunk file that is not there as its
+        fill value, so a file deleted by hand (or left out of a copy) would
+        read as NaN values and trajectories of runs on record as ok.  Only
+        an ok run's chunks must exist: Zarr writes no file for a chunk that
+        is all fill value, such as the final figures of a chunk of failed
+        runs."""
+        chunks = sorted({(start + k) // self.per_chunk for k, m in enumerate(metas)
+                         if m.get("status") == "ok"})
+        for name, array in (("traj", self.traj), ("values", self.values), ("final", self.final)):
+            if array.size == 0:
+                continue  # no column: Zarr writes no chunk at all
+            for c in chunks:
+                key = array.metadata.encode_chunk_key((c,) + (0,) * (array.ndim - 1))
+                if not (self.folder / ARRAYS / name / key).is_file():
+                    first = c * self.per_chunk
+                    last = min(first + self.per_chunk, self.runs) - 1
+                    runs = f"run {first}" if first == last else f"runs {first}-{last}"
+                    raise ModelError(f"{ARRAYS}/{name}/{key}",
+                                     f"missing (the chunk file of {runs}, stored as finished): "
+                                     f"the campaign folder is damaged", str(self.folder))
 
     def done_runs(self, runs: list[int]) -> list[bool]:
         """Whether each of these runs is stored."""
@@ -273,7 +298,9 @@ class Store:
     def run_meta(self, i: int) -> dict:
         with _reading(self.folder, f"{ARRAYS}/meta"):
             text = str(self.meta[i])
-            return json.loads(text) if text else {}
+            meta = json.loads(text) if text else {}
+        self.check_chunks(i, [meta])
+        return meta
 
     def run_values(self, i: int) -> np.ndarray:
         with _reading(self.folder, f"{ARRAYS}/values"):
@@ -308,6 +335,7 @@ class Store:
             meta, values, final = block
             with _reading(self.folder, f"{ARRAYS}/meta"):
                 metas = [json.loads(str(m)) if str(m) else {} for m in meta]
+            self.check_chunks(start, metas)
             for k in range(len(meta)):
                 yield start + k, metas[k], values[k], final[k]
 
