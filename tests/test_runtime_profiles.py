@@ -10,13 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kanechain.scenario.controller import (MrpPD, gains_from_settling, largest_principal_inertia,
-                                  mrp_subtract)
+from kanechain.scenario.controller import (MrpPD, gains_from_settling, inertia_about_B,
+                                           largest_principal_inertia, mrp_subtract)
 from kanechain.derivation.model import Hub, Model, ModelError
-from kanechain.derivation.reference import mrp_to_dcm
+from kanechain.derivation.reference import chain_kinematics, mass_properties, mrp_to_dcm
 from kanechain.simulation.integrate import build, initial_state, run
 from kanechain.scenario.profiles import BangBang, Constant, SmoothedBangBang, evaluate
 from kanechain.scenario import HubState, Scenario, Simulation
+from tests.support.scenarios import random_model
 
 P = np.polynomial.polynomial
 ROOT = Path(__file__).resolve().parents[1]
@@ -132,6 +133,21 @@ def test_flexible_panel_gains_are_the_issues():
     assert Pg == pytest.approx(731.52, rel=1e-12)
     assert K == pytest.approx(36.124, abs=5e-4)
     assert (K, Pg) == gains_from_settling(I_max, 50.0, 0.9)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_inertia_about_B_is_eq_42s_at_zero_angles(seed):
+    """The controller's inertia about B against the reference's
+    (``mass_properties``, body by body, Eq. 42) at theta = 0, on seeded random
+    general models of 1-3 chains: random axes and frames, CoM offsets,
+    full inertia tensors, a hub CoM offset."""
+    rng = np.random.default_rng(seed)
+    model = random_model(rng, [int(n) for n in rng.integers(1, 6, size=1 + seed % 3)])
+    assert np.linalg.norm(model.hub.r_BcB_B) > 0
+    kins = [chain_kinematics(ch, np.zeros(ch.n), np.zeros(ch.n), np.zeros(3)) for ch in model.chains]
+    want = mass_properties(model, kins).I_sc_B
+    got = inertia_about_B(model)
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
 
 
 def random_mrp(rng, max_norm=1.0):

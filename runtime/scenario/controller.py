@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..derivation.model import Model, ModelError, as_scalar, as_vector3
-from ..derivation.reference import chain_positions, tilde
+from ..derivation.reference import chain_positions
 
 
 @dataclass(frozen=True)
@@ -78,15 +78,15 @@ def gains_from_settling(I_max: float, T: float, xi: float) -> tuple[float, float
 
 def inertia_about_B(model: Model) -> np.ndarray:
     """Inertia of the whole undeflected spacecraft about point B, B components
-    (parallel-axis theorem on the hub and every body at theta = 0)."""
+    (Eq. 42 at theta = 0: the parallel-axis theorem on the hub and every
+    body, -m [r~][r~] = m (|r|^2 [E] - r r^T), summed over all bodies at once:
+    a campaign computes it in every run whose masses are dispersed)."""
     hub = model.hub
-    r = hub.r_BcB_B
-    I = hub.I_Bc_B - hub.mass * tilde(r) @ tilde(r)
-    for chain in model.chains:
-        kin = chain_positions(chain, np.zeros(chain.n))
-        for i in range(chain.n):
-            I = I + kin.I[i] - kin.m[i] * tilde(kin.r_Sc[i]) @ tilde(kin.r_Sc[i])
-    return I
+    kins = [chain_positions(chain, np.zeros(chain.n)) for chain in model.chains]
+    m = np.concatenate([[hub.mass], *(k.m for k in kins)])
+    r = np.vstack([hub.r_BcB_B, *(k.r_Sc for k in kins)])
+    I = hub.I_Bc_B + sum(k.I.sum(axis=0) for k in kins)
+    return I + (m @ (r * r).sum(axis=1)) * np.eye(3) - (m[:, None] * r).T @ r
 
 
 def largest_principal_inertia(model: Model) -> float:
