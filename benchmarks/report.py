@@ -203,10 +203,11 @@ def machine_section(m: dict) -> list[str]:
 
 def mc_lines(rows: list[dict], ceiling: dict | None) -> list[str]:
     """Issue 11's targets: 40x Basilisk's runs/s at equal workers, 2 workers
-    1.8x of 1; beside them what 2 plain runs at once gain on this machine."""
+    1.8x of 1, a run's cost at most 5 ms beyond its integration; beside them
+    what 2 plain runs at once gain on this machine."""
     by = {(r["impl"], r.get("workers")): r["runs_per_s"] for r in rows}
     lines = ["Targets (issue 11): at least 40x Basilisk's runs/s at equal workers; 2 workers at "
-             "least 1.8x the runs/s of 1.", ""]
+             "least 1.8x the runs/s of 1; a run at most 5 ms beyond its integration.", ""]
     for w in sorted({w for i, w in by if i == "kanechain-mc"}):
         if ("basilisk-mc", w) in by:
             x = by["kanechain-mc", w] / by["basilisk-mc", w]
@@ -215,6 +216,12 @@ def mc_lines(rows: list[dict], ceiling: dict | None) -> list[str]:
     if ("kanechain-mc", 1) in by and ("kanechain-mc", 2) in by:
         x = by["kanechain-mc", 2] / by["kanechain-mc", 1]
         lines.append(f"- 2 workers / 1 worker: {x:.2f}x ({'meets' if x >= 1.8 else 'misses'} 1.8x)")
+    for r in rows:
+        if r["impl"] == "kanechain-mc" and r.get("overhead_ms_per_run") is not None:
+            x = r["overhead_ms_per_run"]
+            lines.append(f"- a run's cost beyond its integration ({r['integration_s'] * 1e3:.1f} ms): "
+                         f"{x:.2f} ms, of which the chunk's writes {r['writes_ms_per_run']:.2f} ms "
+                         f"({'meets' if x <= 5 else 'misses'} 5 ms)")
     plain = {r["workers"]: r for r in rows if r["impl"] == "plain-run"}
     if 1 in plain and 2 in plain:
         x = plain[2]["runs_per_s"] / plain[1]["runs_per_s"]
