@@ -13,6 +13,7 @@ spins by ``theta_i`` about ``s_hat_S`` (components in ``S_i``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 
@@ -54,7 +55,7 @@ def as_vector3(value, where: str) -> np.ndarray:
         raise ModelError(where, f"expected 3 numbers, got {value!r}") from None
     if arr.shape != (3,):
         raise ModelError(where, f"expected 3 numbers, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ModelError(where, "contains a non-finite number")
     arr.setflags(write=False)
     return arr
@@ -67,7 +68,7 @@ def as_matrix33(value, where: str) -> np.ndarray:
         raise ModelError(where, f"expected a 3x3 matrix, got {value!r}") from None
     if arr.shape != (3, 3):
         raise ModelError(where, f"expected a 3x3 matrix, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ModelError(where, "contains a non-finite number")
     arr.setflags(write=False)
     return arr
@@ -80,7 +81,7 @@ def as_scalar(value, where: str) -> float:
         x = float(value)
     except (TypeError, ValueError):
         raise ModelError(where, f"expected a number, got {value!r}") from None
-    if not np.isfinite(x):
+    if not math.isfinite(x):  # (not numpy: 30x the cost on a float, and a campaign run converts ~140)
         raise ModelError(where, "is not finite")
     return x
 
