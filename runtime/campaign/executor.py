@@ -51,7 +51,7 @@ MAX_CANCELLED = 3  # times one batch's Dask task may be cancelled before the cam
 # ready in milliseconds.  A spawned worker started a fresh interpreter that
 # imported all of them and the driver's main module again: 0.4-0.6 s per
 # campaign before its first run, which held 2 workers to 1.76x the runs/s of 1
-# on 200 panel runs (fork: 1.97x).  The threads the driver may run when it
+# on 200 panel runs (fork: 1.96x).  The threads the driver may run when it
 # forks are Zarr's event loop (Zarr starts a new one in a forked child:
 # os.register_at_fork) and tqdm's monitor (a worker draws no bar); a worker
 # opens the store itself.  Elsewhere spawn, the platform's safe default (on
@@ -77,15 +77,7 @@ def run_local(prepared: Prepared, store: Store, batches: list[list[int]], worker
 
 def _pool(prepared: Prepared, store: Store, workers: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(START_METHOD),
-                               initializer=_start_local, initargs=(prepared, str(store.folder)))
-
-
-def _start_local(prepared: Prepared, folder: str) -> None:
-    """A local worker, its floating-point warnings off as in the command's own process
-    (cli.main): a draw whose numbers leave double precision is a run's failure on record
-    ("bad draw: ... contains a non-finite number"), not numpy's warning text on the terminal."""
-    np.seterr(all="ignore")
-    worker.start_local(prepared, folder)
+                               initializer=worker.start_local, initargs=(prepared, str(store.folder)))
 
 
 def _pool_pass(prepared: Prepared, store: Store, pending: deque, workers: int,

@@ -45,7 +45,12 @@ def install(campaign: Campaign, folder: str | None = None) -> None:
 
 def start_local(prepared: Prepared, folder: str) -> None:
     """The local pool's initializer: this worker ends with the driver
-    (``orphans``) and takes the driver's preparation."""
+    (``orphans``) and takes the driver's preparation.  Its floating-point
+    warnings are off, as in the command's own process (cli.main; a forked
+    worker inherits that, a spawned one does not): a draw whose numbers leave
+    double precision is a run's failure on record ("bad draw: ... contains a
+    non-finite number"), not numpy's warning text on the terminal."""
+    np.seterr(all="ignore")
     exit_with_parent()
     use(prepared, folder)
 
