@@ -229,9 +229,8 @@ class Store:
         out = np.zeros(self.runs, bool)
         for start in range(0, self.runs, BLOCK):
             with _reading(self.folder, f"{ARRAYS}/meta"):
-                block = self.meta[start:start + BLOCK]
-                metas = [json.loads(str(m)) if str(m) else {} for m in block]
-            out[start:start + len(block)] = [m != "" for m in block]
+                metas = _parsed(self.meta[start:start + BLOCK])
+            out[start:start + len(metas)] = [bool(m) for m in metas]
             self.check_chunks(start, metas)
         return out
 
@@ -297,8 +296,7 @@ class Store:
 
     def run_meta(self, i: int) -> dict:
         with _reading(self.folder, f"{ARRAYS}/meta"):
-            text = str(self.meta[i])
-            meta = json.loads(text) if text else {}
+            meta, = _parsed([self.meta[i]])
         self.check_chunks(i, [meta])
         return meta
 
@@ -334,7 +332,7 @@ class Store:
                     block.append(array[start:start + BLOCK])
             meta, values, final = block
             with _reading(self.folder, f"{ARRAYS}/meta"):
-                metas = [json.loads(str(m)) if str(m) else {} for m in meta]
+                metas = _parsed(meta)
             self.check_chunks(start, metas)
             for k in range(len(meta)):
                 yield start + k, metas[k], values[k], final[k]
@@ -351,6 +349,11 @@ class Store:
                 out.writerow([run, meta.get("status", "not run"),
                               *[_number(x) for x in values], *[_number(x) for x in final]])
         return path
+
+
+def _parsed(entries) -> list[dict]:
+    """``meta`` entries as dicts; a run not stored yet (an empty entry) as {}."""
+    return [json.loads(str(m)) if str(m) else {} for m in entries]
 
 
 def _consecutive(runs: list[int]) -> bool:
