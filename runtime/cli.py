@@ -4,9 +4,9 @@ Exit status: 0 success; 1 ``verify`` found a conserved quantity drifting
 past its tolerance; 2 misuse or bad input (one line naming the argument, or
 the file, table and key; nothing written); 3 the integration diverged or
 could not go on (one line saying when and what; nothing written unless
-``--keep-partial``); 141 standard output's reader left (``| head``).  ``run`` loads no plotting or symbolic library
-(matplotlib is imported by the figure functions when they draw, tqdm when a
-bar shows).
+``--keep-partial``); 141 standard output's reader left (``| head``).
+``run`` loads no plotting or symbolic library (matplotlib is imported by the
+figure functions when they draw, tqdm when a bar shows).
 
 Every file argument is checked before any work (``arguments``).  A command
 group is one function adding its subparsers, each with ``handler`` set, to
